@@ -1,0 +1,60 @@
+# DSCarver: set-up, tests and demo. Every target runs `setup` first; setup is idempotent and takes
+# seconds on a ready machine.
+SHELL := /bin/bash
+.DEFAULT_GOAL := test
+
+# FreeCAD's interpreter: Debian's python3, not whatever python3 is first on the PATH.
+SYSTEM_PYTHON := /usr/bin/python3
+VENV := $(CURDIR)/.venv
+PY := $(VENV)/bin/python
+# Built wheels of source-only packages (openmesh takes minutes to compile), kept across clones.
+WHEELHOUSE ?= $(HOME)/.cache/dscarver/wheels
+APT_PACKAGES := freecad-python3 python3-numpy python3-scipy python3-venv python3-dev \
+                cmake g++ make xvfb xauth
+SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
+DEMO_OUT := $(CURDIR)/out/demo
+
+.PHONY: setup apt venv test test-pytest test-freecad demo clean
+
+setup: apt venv
+	@$(PY) -m dscarver_wb.install
+
+apt:
+	@missing=$$(for p in $(APT_PACKAGES); do \
+	    dpkg-query -W -f='$${Status}\n' $$p 2>/dev/null | grep -q '^install ok installed' || echo $$p; done); \
+	if [ -n "$$missing" ]; then \
+	    echo "apt: installing $$missing"; \
+	    $(SUDO) apt-get update -q && \
+	    DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -q --no-install-recommends $$missing; \
+	fi
+
+venv: $(VENV)/.requirements-installed
+
+$(VENV)/.requirements-installed: requirements.txt pyproject.toml | apt
+	@[ -x $(PY) ] || $(SYSTEM_PYTHON) -m venv --system-site-packages $(VENV)
+	@mkdir -p $(WHEELHOUSE)
+	@pin=$$(grep -E '^openmesh==' requirements.txt); \
+	ls $(WHEELHOUSE)/openmesh-$${pin#openmesh==}-*.whl >/dev/null 2>&1 || { \
+	    echo "building $$pin once (a few minutes; cached in $(WHEELHOUSE))"; \
+	    $(PY) -m pip wheel -q --no-deps -w $(WHEELHOUSE) "$$pin"; }
+	$(PY) -m pip install -q --find-links $(WHEELHOUSE) -r requirements.txt
+	$(PY) -m pip install -q --no-deps --no-build-isolation -e .
+	@touch $@
+
+test: setup test-pytest test-freecad
+
+test-pytest: setup
+	$(PY) -m pytest -q tests
+
+# FreeCAD's own runner, in FreeCAD's own interpreter, started outside the venv as a user would.
+test-freecad: setup
+	@cd / && out=$$(freecadcmd -t TestDSCarver -M $(CURDIR) 2>&1); status=$$?; echo "$$out" | tail -n 25; \
+	echo "$$out" | grep -qE '^OK( |$$)' && [ $$status = 0 ]
+
+demo: setup
+	@mkdir -p $(DEMO_OUT)
+	$(VENV)/bin/dscarver sample-model blob $(DEMO_OUT)/blob.stl
+	$(VENV)/bin/dscarver inspect $(DEMO_OUT)/blob.stl
+
+clean:
+	rm -rf $(VENV) out .pytest_cache

@@ -1,0 +1,71 @@
+"""Conversions between (V, F) arrays and CGAL's Python bindings (pip `cgal`, SWIG).
+
+CGAL is used where it is the best tool: exact self-intersection tests, polygon-soup orientation and
+isotropic remeshing. The bindings take their own vector types, filled element by element.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def _modules():
+    from CGAL import CGAL_Polygon_mesh_processing as pmp
+    from CGAL.CGAL_Kernel import Point_3
+    from CGAL.CGAL_Polyhedron_3 import Polyhedron_3
+    return pmp, Point_3, Polyhedron_3
+
+
+def soup(V: np.ndarray, F: np.ndarray):
+    pmp, Point_3, _ = _modules()
+    points = pmp.Point_3_Vector()
+    points.reserve(len(V))
+    for x, y, z in V.tolist():
+        points.append(Point_3(x, y, z))
+    polygons = pmp.Polygon_Vector()
+    polygons.reserve(len(F))
+    for face in F.tolist():
+        ring = pmp.Int_Vector()
+        for i in face:
+            ring.append(i)
+        polygons.append(ring)
+    return points, polygons
+
+
+def soup_arrays(points, polygons) -> tuple[np.ndarray, np.ndarray]:
+    V = np.array([(p.x(), p.y(), p.z()) for p in points], dtype=np.float64).reshape(-1, 3)
+    F = np.array([[polygon[k] for k in range(3)] for polygon in polygons], dtype=np.int64).reshape(-1, 3)
+    return V, F
+
+
+def polyhedron(V: np.ndarray, F: np.ndarray):
+    """A Polyhedron_3 whose facet and vertex ids are the row indices of F and V."""
+    pmp, _, Polyhedron_3 = _modules()
+    mesh = Polyhedron_3()
+    pmp.polygon_soup_to_polygon_mesh(*soup(V, F), mesh)
+    for i, facet in enumerate(mesh.facets()):
+        facet.set_id(i)
+    for i, vertex in enumerate(mesh.vertices()):
+        vertex.set_id(i)
+    return mesh
+
+
+def polyhedron_arrays(mesh) -> tuple[np.ndarray, np.ndarray]:
+    vertices = list(mesh.vertices())
+    for i, vertex in enumerate(vertices):
+        vertex.set_id(i)
+    V = np.array([(v.point().x(), v.point().y(), v.point().z()) for v in vertices], np.float64)
+    faces = []
+    for facet in mesh.facets():
+        h = facet.halfedge()
+        faces.append((h.vertex().id(), h.next().vertex().id(), h.next().next().vertex().id()))
+    return V.reshape(-1, 3), np.array(faces, dtype=np.int64).reshape(-1, 3)
+
+
+def self_intersecting_pairs(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """(k, 2) face index pairs whose triangles intersect other than at shared vertices or edges."""
+    pmp, _, _ = _modules()
+    mesh = polyhedron(V, F)
+    pairs = []
+    pmp.self_intersections(mesh, pairs)
+    return np.array([(p[0].id(), p[1].id()) for p in pairs], dtype=np.int64).reshape(-1, 2)

@@ -1,0 +1,41 @@
+"""The one exception family of DSCarver.
+
+Every message a user sees says what is wrong, where, and what to do about it. FreeCAD document
+objects turn these into FreeCAD's error state; the command line prints them without a traceback.
+"""
+
+from __future__ import annotations
+
+
+class DSCarverError(Exception):
+    """Root of all errors DSCarver reports to a user."""
+
+    def __init__(self, problem: str, where: str | None = None, fix: str | None = None):
+        self.problem = problem
+        self.where = where
+        self.fix = fix
+        super().__init__(self.message)
+
+    @property
+    def message(self) -> str:
+        text = self.problem
+        if self.where:
+            text += f" ({self.where})"
+        if self.fix:
+            text += f". What to do: {self.fix}"
+        return text
+
+    def __str__(self) -> str:
+        return self.message
+
+
+class InputError(DSCarverError):
+    """A file, parameter or object the user gave cannot be used as it is."""
+
+
+class MeshError(InputError):
+    """A mesh fails validation; `issues` holds every failed check (validation.MeshIssue)."""
+
+    def __init__(self, problem: str, where: str | None = None, fix: str | None = None, issues=()):
+        self.issues = list(issues)
+        super().__init__(problem, where, fix)

@@ -1,0 +1,88 @@
+"""The `dscarver` command as a user runs it: a real process, exit codes, no tracebacks."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from dscarver_wb.core import meshio
+
+from .conftest import SHARED_MESHES, shared_mesh
+
+DSCARVER = [sys.executable, "-m", "dscarver_wb.cli"]
+
+
+def run(*args, cwd=None):
+    return subprocess.run(DSCARVER + [str(a) for a in args], capture_output=True, text=True, cwd=cwd,
+                          timeout=300)
+
+
+def test_inspect_a_shared_mesh_at_the_paper_size():
+    result = run("inspect", SHARED_MESHES / "kitten.obj", "--scale-to", 60)
+    assert result.returncode == 0, result.stderr
+    out = result.stdout
+    assert "kitten: 9275 vertices, 18550 faces" in out
+    assert "genus           1" in out and "validation: OK" in out and "curvature" in out
+
+
+def test_inspect_json_facts():
+    result = run("inspect", SHARED_MESHES / "fertility.off", "--scale-to", 60, "--json")
+    facts = json.loads(result.stdout)
+    assert facts["ok"] and facts["genus"] == 4 and facts["components"] == 1
+    assert max(facts["size"]) == pytest.approx(60.0)
+    assert facts["curvature"]["k1_max"] > 0 > facts["curvature"]["k2_min"]
+
+
+def test_inspect_bad_mesh_exits_1_with_the_problem(tmp_path):
+    bunny = shared_mesh("bunny")
+    path = tmp_path / "holey.stl"
+    meshio.write_mesh(path, bunny.with_arrays(faces=np.delete(bunny.faces, [10, 11, 12], 0)))
+    result = run("inspect", path)
+    assert result.returncode == 1
+    assert "Traceback" not in result.stderr
+    assert "dscarver: error: the surface is not closed" in result.stderr
+    assert "What to do:" in result.stderr
+    assert "ERROR open-boundary" in result.stdout
+
+
+def test_unreadable_input_exits_2_without_traceback(tmp_path):
+    path = tmp_path / "broken.off"
+    path.write_text("OFF\n3 1 0\n0 0 0\n")
+    result = run("inspect", path)
+    assert result.returncode == 2
+    assert result.stderr.startswith("dscarver: error: the header promises 3 vertices")
+    assert "Traceback" not in result.stderr
+
+
+def test_repair_and_write(tmp_path):
+    bunny = shared_mesh("bunny")
+    flipped = tmp_path / "flipped.obj"
+    meshio.write_mesh(flipped, bunny.with_arrays(faces=bunny.faces[:, ::-1]))
+    fixed = tmp_path / "fixed.ply"
+    result = run("inspect", flipped, "--repair", "orient", "--write", fixed)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert f"repair: reversed {bunny.n_faces} faces" in result.stdout
+    assert run("inspect", fixed).returncode == 0
+
+
+@pytest.mark.parametrize("name, closed", [("blob", True), ("ring", True), ("relief", False)])
+def test_sample_models_are_valid_parts(tmp_path, name, closed):
+    out = tmp_path / f"{name}.stl"
+    assert run("sample-model", name, out).returncode == 0
+    args = ["inspect", out, "--json"] + ([] if closed else ["--open"])
+    facts = json.loads(run(*args).stdout)
+    assert facts["ok"], facts["issues"]
+    assert max(facts["size"]) == pytest.approx(60.0, rel=1e-6)
+    assert facts["genus"] == {"blob": 0, "ring": 1, "relief": 0}[name]
+    assert facts["boundary_loops"] == (0 if closed else 1)
+    if name == "blob":   # the blob has real concavities, not just a convex bulge
+        assert facts["curvature"]["k2_p1"] < -0.02
+
+
+def test_sample_model_list_and_unknown_name(tmp_path):
+    listing = run("sample-model", "--list")
+    assert "blob" in listing.stdout and "relief" in listing.stdout
+    bad = run("sample-model", "teapot", tmp_path / "t.stl")
+    assert bad.returncode == 2 and "choose one of blob" in bad.stderr

@@ -1,0 +1,46 @@
+import numpy as np
+import pytest
+
+from dscarver_wb.core import validation
+from dscarver_wb.core.errors import InputError
+from dscarver_wb.core.mesh import edge_lengths, face_areas, face_normals, surface_area
+from dscarver_wb.core.remesh import isotropic_remesh, refine
+
+from .conftest import shared_mesh
+
+
+def test_refine_reaches_the_target_without_moving_the_surface():
+    kitten = shared_mesh("kitten")
+    target = 0.45 * edge_lengths(kitten.vertices, kitten.faces).max()   # two subdivisions
+    result = refine(kitten, target)
+    V, F = result.mesh.vertices, result.mesh.faces
+    assert result.levels == 2 and edge_lengths(V, F).max() <= target
+    assert np.array_equal(V[:kitten.n_vertices], kitten.vertices)  # original vertices keep indices
+    # Every child lies in its parent's plane and the parents' areas are kept exactly.
+    assert np.allclose(np.bincount(result.parent_face, face_areas(V, F)),
+                       face_areas(kitten.vertices, kitten.faces))
+    assert np.allclose(face_normals(V, F), face_normals(kitten.vertices, kitten.faces)[result.parent_face])
+    assert validation.validate(result.mesh, self_intersections=False).ok
+
+
+def test_isotropic_remesh_makes_even_edges_on_the_same_surface():
+    bunny = shared_mesh("bunny")
+    remeshed = isotropic_remesh(bunny, 1.5)
+    lengths = edge_lengths(remeshed.vertices, remeshed.faces)
+    assert lengths.mean() == pytest.approx(1.5, rel=0.15)
+    assert np.percentile(lengths, 99) < 1.5 * 4 / 3 * 1.1
+    assert surface_area(remeshed.vertices, remeshed.faces) == pytest.approx(
+        surface_area(bunny.vertices, bunny.faces), rel=0.02)
+    report = validation.validate(remeshed)
+    assert report.ok and report.facts["genus"] == 0
+
+
+@pytest.mark.parametrize("target", [0.0, -1.0, float("nan")])
+def test_bad_targets(target):
+    with pytest.raises(InputError, match="positive length"):
+        refine(shared_mesh("rabbit"), target)
+
+
+def test_absurd_refinement_is_refused():
+    with pytest.raises(InputError, match="triangles"):
+        refine(shared_mesh("bunny"), 0.001)
