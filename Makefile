@@ -48,8 +48,10 @@ test-pytest: setup
 
 # FreeCAD's own runner, in FreeCAD's own interpreter, started outside the venv as a user would.
 test-freecad: setup
-	@cd / && out=$$(freecadcmd -t TestDSCarver -M $(CURDIR) 2>&1); status=$$?; echo "$$out" | tail -n 25; \
-	echo "$$out" | grep -qE '^OK( |$$)' && [ $$status = 0 ]
+	@cd / && out=$$(freecadcmd -t TestDSCarver -M $(CURDIR) 2>&1); status=$$?; \
+	if echo "$$out" | grep -qE '^OK( |$$)' && [ $$status = 0 ]; then \
+	    echo "$$out" | tr '\r\t' '\n ' | grep -E ' \.\.\. ok$$|^Ran |^OK'; \
+	else echo "$$out"; exit 1; fi
 
 demo: setup
 	@mkdir -p $(DEMO_OUT)

@@ -1,0 +1,57 @@
+"""Run inside the real FreeCAD GUI (under Xvfb) by test_gui.py: activate the workbench, run its
+command on a built-in sample part, read the report view, take a screenshot, write a JSON verdict."""
+
+import json
+import os
+import traceback
+
+import FreeCAD
+import FreeCADGui
+from PySide import QtCore, QtGui
+
+OUT = os.environ["DSCARVER_GUI_PROBE_OUT"]
+
+
+def report_text(main_window):
+    texts = []
+    for widget in main_window.findChildren(QtGui.QTextEdit) + main_window.findChildren(QtGui.QPlainTextEdit):
+        texts.append(widget.toPlainText())
+    return "\n".join(texts)
+
+
+def probe():
+    result = {}
+    main_window = FreeCADGui.getMainWindow()
+    try:
+        main_window.resize(1280, 900)
+        FreeCADGui.activateWorkbench("DSCarverWorkbench")
+        result["active_workbench"] = FreeCADGui.activeWorkbench().__class__.__name__
+        result["menus"] = [a.text().replace("&", "") for a in main_window.menuBar().actions()]
+        result["toolbars"] = [t.windowTitle() for t in main_window.findChildren(QtGui.QToolBar)
+                              if t.isVisible()]
+        from dscarver_wb.app.partmesh import mesh_to_feature
+        from dscarver_wb.core.sample_models import blob
+
+        document = FreeCAD.newDocument("Probe")
+        part = mesh_to_feature(document, blob(4), "Blob")
+        document.recompute()
+        result["inspect_active_without_selection"] = FreeCADGui.Command.get("DSCarver_Inspect").isActive() \
+            if hasattr(FreeCADGui, "Command") else None
+        FreeCADGui.Selection.clearSelection()
+        FreeCADGui.Selection.addSelection(part)
+        FreeCADGui.runCommand("DSCarver_Inspect")
+        FreeCADGui.activeDocument().activeView().viewIsometric()
+        FreeCADGui.SendMsgToActiveView("ViewFit")
+        for _ in range(20):
+            QtGui.QApplication.processEvents()
+        result["report"] = report_text(main_window)
+        main_window.grab().save(os.environ["DSCARVER_GUI_PROBE_PNG"])
+        FreeCAD.closeDocument(document.Name)
+    except Exception:
+        result["error"] = traceback.format_exc()
+    with open(OUT, "w") as out:
+        json.dump(result, out)
+    os._exit(0)  # leave without the exit dialogs a GUI session would show
+
+
+QtCore.QTimer.singleShot(500, probe)

@@ -1,0 +1,36 @@
+"""The real FreeCAD GUI under Xvfb loads the workbench, shows its menu and runs its command."""
+
+import json
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+PROBE = Path(__file__).with_name("gui_probe.py")
+
+
+@pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="xvfb-run is installed by make setup")
+def test_workbench_loads_in_the_gui(tmp_path):
+    out, png = tmp_path / "probe.json", tmp_path / "gui.png"
+    env = dict(os.environ, DSCARVER_GUI_PROBE_OUT=str(out), DSCARVER_GUI_PROBE_PNG=str(png),
+               QT_QPA_PLATFORM="xcb",
+               QTWEBENGINE_DISABLE_SANDBOX="1")  # the Start page's web view refuses root otherwise
+    # A plain `freecad`, started outside the venv from another folder, as a user would.
+    completed = subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 1280x1024x24", "freecad", str(PROBE)],
+                               cwd="/", env=env, capture_output=True, text=True, timeout=240)
+    assert out.exists(), completed.stdout[-2000:] + completed.stderr[-2000:]
+    result = json.loads(out.read_text())
+    assert "error" not in result, result.get("error")
+    assert result["active_workbench"] == "DSCarverWorkbench"
+    assert "DSCarver" in result["menus"]
+    assert "DSCarver" in result["toolbars"]
+    assert result["inspect_active_without_selection"] is False  # greyed out until a part is selected
+    report = result["report"]
+    assert "blob: 2562 vertices, 5120 faces" in report and "validation: OK" in report
+    assert "Traceback" not in report and "DSCarver: its dependencies are not installed" not in report
+    assert png.stat().st_size > 10_000
+    keep = os.environ.get("DSCARVER_SCREENSHOT_DIR")
+    if keep:
+        shutil.copy(png, Path(keep) / "workbench-gui.png")
