@@ -6,12 +6,9 @@ import shutil
 import subprocess
 from pathlib import Path
 
-import pytest
-
 PROBE = Path(__file__).with_name("gui_probe.py")
 
 
-@pytest.mark.skipif(shutil.which("xvfb-run") is None, reason="xvfb-run is installed by make setup")
 def test_workbench_loads_in_the_gui(tmp_path):
     out, png = tmp_path / "probe.json", tmp_path / "gui.png"
     env = dict(os.environ, DSCARVER_GUI_PROBE_OUT=str(out), DSCARVER_GUI_PROBE_PNG=str(png),

@@ -14,7 +14,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from . import cgal_bridge, topology
-from .errors import MeshError
+from .errors import InputError, MeshError
 from .mesh import TriMesh, bounding_box, face_areas, face_centroids, face_cross, signed_volume
 
 # A machinable part is between a millimetre and two metres long; outside that the units are wrong.
@@ -253,8 +253,6 @@ class RepairResult:
 
 def repair(mesh: TriMesh, steps) -> RepairResult:
     """Apply the named repair steps in their canonical order; unknown names raise InputError."""
-    from .errors import InputError
-
     steps = list(steps)
     unknown = [s for s in steps if s not in REPAIR_STEPS]
     if unknown:
