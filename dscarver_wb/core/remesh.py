@@ -62,9 +62,12 @@ def subdivide(mesh: TriMesh, levels: int) -> Refinement:
     return Refinement(mesh.with_arrays(V, F, note), parent, levels)
 
 
-def levels_for(mesh: TriMesh, max_edge: float) -> int:
-    """Subdivisions needed so that no edge is longer than `max_edge` (each halves every edge)."""
-    longest = float(edge_lengths(mesh.vertices, mesh.faces).max()) if len(mesh.faces) else 0.0
+def levels_for(mesh: TriMesh, max_edge: float, percentile: float = 100.0) -> int:
+    """Subdivisions needed so that edges up to the given percentile (all, by default) are at most
+    `max_edge` long; each subdivision halves every edge."""
+    if not len(mesh.faces):
+        return 0
+    longest = float(np.percentile(edge_lengths(mesh.vertices, mesh.faces), percentile))
     return max(0, int(np.ceil(np.log2(longest / max_edge)))) if longest > max_edge else 0
 
 
