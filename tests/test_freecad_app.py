@@ -12,7 +12,6 @@ import unittest
 import numpy as np
 
 import FreeCAD
-import Mesh
 import Part
 
 from dscarver_wb.app.partmesh import mesh_from_object, mesh_from_shape, mesh_to_feature

@@ -82,15 +82,6 @@ def vertex_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     return np.divide(n, length, out=np.zeros_like(n), where=length > 0)
 
 
-def vertex_areas(V: np.ndarray, F: np.ndarray) -> np.ndarray:
-    """Barycentric dual area: a third of every incident face."""
-    a = np.zeros(len(V))
-    third = face_areas(V, F) / 3.0
-    for k in range(3):
-        np.add.at(a, F[:, k], third)
-    return a
-
-
 def surface_area(V: np.ndarray, F: np.ndarray) -> float:
     return float(face_areas(V, F).sum())
 
