@@ -46,6 +46,11 @@ def probe():
             QtGui.QApplication.processEvents()
         result["report"] = report_text(main_window)
         main_window.grab().save(os.environ["DSCARVER_GUI_PROBE_PNG"])
+        # The 3D view renders off-screen on its own (a window grab leaves GL content blank).
+        view_png = os.environ["DSCARVER_GUI_PROBE_PNG"].replace(".png", "-view.png")
+        FreeCADGui.Selection.clearSelection()
+        FreeCADGui.activeDocument().activeView().saveImage(view_png, 800, 600, "White")
+        result["view_png"] = view_png
         FreeCAD.closeDocument(document.Name)
     except Exception:
         result["error"] = traceback.format_exc()

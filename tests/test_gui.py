@@ -28,6 +28,9 @@ def test_workbench_loads_in_the_gui(tmp_path):
     assert "blob: 2562 vertices, 5120 faces" in report and "validation: OK" in report
     assert "Traceback" not in report and "DSCarver: its dependencies are not installed" not in report
     assert png.stat().st_size > 10_000
-    keep = os.environ.get("DSCARVER_SCREENSHOT_DIR")
+    view = Path(result["view_png"])
+    assert view.stat().st_size > 5_000   # the part was rendered, not an empty white image
+    keep = os.environ.get("DSCARVER_SCREENSHOT_DIR")   # to refresh the pictures in docs/
     if keep:
-        shutil.copy(png, Path(keep) / "workbench-gui.png")
+        shutil.copy(png, Path(keep) / "workbench-loaded.png")
+        shutil.copy(view, Path(keep) / "sample-blob-view.png")
