@@ -110,6 +110,7 @@ def validate(mesh: TriMesh, closed: bool = True, self_intersections: bool = True
     size = hi - lo
     diagonal = float(np.linalg.norm(size))
     areas = face_areas(V, F)
+    centroids = face_centroids(V, F)
     facts.update(bbox_min=lo.tolist(), bbox_max=hi.tolist(), size=size.tolist(),
                  area=float(areas.sum()))
 
@@ -120,11 +121,10 @@ def validate(mesh: TriMesh, closed: bool = True, self_intersections: bool = True
         add(MeshIssue("unreferenced", "warning", f"{len(bad)} vertices belong to no face",
                       _list(bad, "vertices"), "harmless; repair 'unreferenced' removes them", len(bad), bad))
 
-    repeated = (F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 0] == F[:, 2])
-    degenerate = np.flatnonzero(repeated | (areas <= (1e-12 * diagonal ** 2)))
+    degenerate = np.flatnonzero(_degenerate_mask(V, F))
     if len(degenerate):
         add(MeshIssue("degenerate", "error", f"{len(degenerate)} faces have zero area",
-                      f"{_list(degenerate, 'faces')}, first {_at(face_centroids(V, F), degenerate[0])}",
+                      f"{_list(degenerate, 'faces')}, first {_at(centroids, degenerate[0])}",
                       "repair 'degenerate' drops them (then 'weld' if it leaves cracks)",
                       len(degenerate), degenerate))
 
@@ -133,11 +133,11 @@ def validate(mesh: TriMesh, closed: bool = True, self_intersections: bool = True
     duplicate = np.setdiff1d(np.arange(len(F)), first)
     if len(duplicate):
         add(MeshIssue("duplicate-faces", "error", f"{len(duplicate)} faces repeat another face's vertices",
-                      f"{_list(duplicate, 'faces')}, first {_at(face_centroids(V, F), duplicate[0])}",
+                      f"{_list(duplicate, 'faces')}, first {_at(centroids, duplicate[0])}",
                       "repair 'duplicates' drops the copies", len(duplicate), duplicate))
 
     tolerance = WELD_FRACTION * diagonal
-    coincident = _coincident_vertices(V[used], tolerance)
+    coincident = np.unique(_coincident_pairs(V[used], tolerance))
     if len(coincident):
         ids = np.flatnonzero(used)[coincident]
         add(MeshIssue("unwelded", "warning",
@@ -186,7 +186,7 @@ def validate(mesh: TriMesh, closed: bool = True, self_intersections: bool = True
         add(MeshIssue("components", "error",
                       f"the mesh has {count} separate pieces; the largest holds "
                       f"{component_area.max() / max(areas.sum(), 1e-300):.1%} of the area",
-                      f"second piece {_at(face_centroids(V, F), np.flatnonzero(labels == smaller[0])[0])}",
+                      f"second piece {_at(centroids, np.flatnonzero(labels == smaller[0])[0])}",
                       "plan one part at a time: repair 'largest' keeps the biggest piece", count,
                       np.arange(count)))
 
@@ -214,7 +214,7 @@ def validate(mesh: TriMesh, closed: bool = True, self_intersections: bool = True
             faces = np.unique(pairs)
             add(MeshIssue("self-intersections", "error",
                           f"{len(pairs)} pairs of faces cut through each other ({len(faces)} faces)",
-                          f"faces {pairs[0].tolist()} {_at(face_centroids(V, F), pairs[0, 0])}",
+                          f"faces {pairs[0].tolist()} {_at(centroids, pairs[0, 0])}",
                           "the surface crosses itself, so inside and outside are ambiguous: fix it in a "
                           "mesh editor (FreeCAD Mesh: 'Evaluate and repair' or remesh the region)",
                           len(pairs), faces))
@@ -234,9 +234,15 @@ def validate(mesh: TriMesh, closed: bool = True, self_intersections: bool = True
     return ValidationReport(mesh.name, issues, facts)
 
 
-def _coincident_vertices(V: np.ndarray, tolerance: float) -> np.ndarray:
-    pairs = cKDTree(V).query_pairs(max(tolerance, 1e-300), output_type="ndarray")
-    return np.unique(pairs) if len(pairs) else np.zeros(0, np.int64)
+def _degenerate_mask(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """Faces with a repeated vertex or an area negligible against the part's size."""
+    diagonal = float(np.linalg.norm(np.ptp(V, axis=0)))
+    repeated = (F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 0] == F[:, 2])
+    return repeated | (face_areas(V, F) <= 1e-12 * diagonal ** 2)
+
+
+def _coincident_pairs(V: np.ndarray, tolerance: float) -> np.ndarray:
+    return cKDTree(V).query_pairs(max(tolerance, 1e-300), output_type="ndarray")
 
 
 def _inward_components(V, F, labels, count) -> np.ndarray:
@@ -275,7 +281,7 @@ def weld_vertices(mesh: TriMesh, tolerance: float | None = None):
     V, F = mesh.vertices, mesh.faces
     if tolerance is None:
         tolerance = WELD_FRACTION * float(np.linalg.norm(np.ptp(V, axis=0)))
-    pairs = cKDTree(V).query_pairs(max(tolerance, 1e-300), output_type="ndarray")
+    pairs = _coincident_pairs(V, tolerance)
     if not len(pairs):
         return mesh, None
     graph = sp.csr_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(V), len(V)))
@@ -292,9 +298,7 @@ def weld_vertices(mesh: TriMesh, tolerance: float | None = None):
 
 def drop_degenerate_faces(mesh: TriMesh):
     V, F = mesh.vertices, mesh.faces
-    diagonal = float(np.linalg.norm(np.ptp(V, axis=0)))
-    repeated = (F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 0] == F[:, 2])
-    bad = repeated | (face_areas(V, F) <= 1e-12 * diagonal ** 2)
+    bad = _degenerate_mask(V, F)
     if not bad.any():
         return mesh, None
     return mesh.with_arrays(faces=F[~bad]), f"dropped {int(bad.sum())} zero-area faces"
