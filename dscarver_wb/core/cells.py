@@ -119,9 +119,10 @@ def voronoi_cells(mesh: TriMesh, count: int, seed: int = 0) -> SurfaceCells:
     spacing = 2.0 * poisson_radius(area, count)
     # Refine so that a cell holds enough faces for its boundary to follow the true bisector, as
     # far as the face budget allows (the tiling is exact either way; only the boundaries coarsen).
-    # Typical edges decide, not the longest: a few slivers must not multiply the whole mesh.
+    # The median edge decides, not the longest: a few long or sliver faces must not multiply the
+    # whole mesh (squirrel: 90th percentile 4x the faces of the median for the same cells).
     budget = int(np.floor(np.log(MAX_CELL_MESH_FACES / max(len(mesh.faces), 1)) / np.log(4)))
-    levels = min(levels_for(mesh, spacing / np.sqrt(FACES_PER_CELL), percentile=90.0), max(budget, 0))
+    levels = min(levels_for(mesh, spacing / np.sqrt(FACES_PER_CELL), percentile=50.0), max(budget, 0))
     refined = subdivide(mesh, levels)
     cell_mesh, parent = refined.mesh, refined.parent_face
     samples = blue_noise_samples(cell_mesh, count, seed)

@@ -2,7 +2,8 @@
 
 The demo parts are about 60 mm long, like the paper's (`MODELS`): a blob with concavities (genus 0),
 a twisted ring (genus 1) and an open relief (a height-field patch with a boundary). The primitives
-(sphere, cylinder, torus) have known curvature for tests.
+(sphere, cylinder, torus) have known curvature for tests; the prisms (a slotted block, a tee with
+overhangs) have known accessibility.
 """
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import InputError
-from .mesh import TriMesh, scaled_to
+from .mesh import TriMesh, scaled_to, signed_volume
 from .remesh import midpoint_split
 
 DEMO_SIZE_MM = 60.0
@@ -92,10 +93,75 @@ def relief(resolution: int = 121) -> TriMesh:
     return TriMesh(V, _grid_faces(resolution, resolution, False, False), "relief")
 
 
+def _ear_clip(polygon: np.ndarray) -> np.ndarray:
+    """Triangles of a simple counter-clockwise polygon (k, 2), by ear clipping."""
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    remaining, triangles = list(range(len(polygon))), []
+    while len(remaining) > 3:
+        for k in range(len(remaining)):
+            i, j, l = remaining[k - 1], remaining[k], remaining[(k + 1) % len(remaining)]
+            a, b, c = polygon[i], polygon[j], polygon[l]
+            if cross(a, b, c) <= 1e-12:
+                continue  # reflex or flat corner: not an ear
+            others = [polygon[m] for m in remaining if m not in (i, j, l)]
+            if any(cross(a, b, p) >= 0 and cross(b, c, p) >= 0 and cross(c, a, p) >= 0 for p in others):
+                continue
+            triangles.append((i, j, l))
+            remaining.pop(k)
+            break
+        else:
+            raise InputError("the profile is not a simple counter-clockwise polygon", None,
+                             "list the corners once, counter-clockwise, without crossings")
+    triangles.append(tuple(remaining))
+    return np.array(triangles, dtype=np.int64)
+
+
+def prism(profile, length: float, name: str = "prism") -> TriMesh:
+    """A closed solid: the counter-clockwise polygon `profile` of (x, z) corners extruded along y
+    from 0 to `length`, faces outward."""
+    P = np.asarray(profile, dtype=np.float64)
+    k = len(P)
+    front = np.stack([P[:, 0], np.zeros(k), P[:, 1]], axis=1)
+    back = front + [0.0, length, 0.0]
+    V = np.concatenate([front, back])
+    i = np.arange(k)
+    j = (i + 1) % k
+    sides = np.concatenate([np.stack([i, j + k, j], 1), np.stack([i, i + k, j + k], 1)])
+    caps = _ear_clip(P)
+    F = np.concatenate([sides, caps, caps[:, ::-1] + k])
+    mesh = TriMesh(V, F, name)
+    if signed_volume(V, F) < 0:
+        mesh = mesh.with_arrays(faces=F[:, ::-1])
+    return mesh
+
+
+def slotted_block(width: float = 6.0, depth: float = 6.0, size=(30.0, 20.0, 12.0)) -> TriMesh:
+    """A block size[0] x size[1] x size[2] mm with a straight slot of `width` and `depth` along y
+    through the middle of its top face; the slot's floor is at z = size[2] - depth."""
+    sx, sy, sz = size
+    x0, x1 = (sx - width) / 2.0, (sx + width) / 2.0
+    profile = [(0, 0), (sx, 0), (sx, sz), (x1, sz), (x1, sz - depth), (x0, sz - depth), (x0, sz), (0, sz)]
+    return prism(profile, sy, f"slotted block ({width:g} mm slot)")
+
+
+def tee(width: float = 30.0, stem: float = 10.0, height: float = 10.0, cap: float = 4.0,
+        length: float = 20.0) -> TriMesh:
+    """A T-shaped bar along y: a stem `stem` wide and `height` tall under a cap `width` wide and
+    `cap` thick, whose flat undersides overhang on both sides."""
+    a, b = (width - stem) / 2.0, (width + stem) / 2.0
+    profile = [(a, 0), (b, 0), (b, height), (width, height), (width, height + cap), (0, height + cap),
+               (0, height), (a, height)]
+    return prism(profile, length, "tee")
+
+
 MODELS = {
     "blob": (blob, "closed genus-0 freeform part with concave dents"),
     "ring": (ring, "closed genus-1 part, a torus of varying thickness"),
     "relief": (relief, "open height-field relief, 60 x 60 mm, one boundary loop"),
+    "slotted": (slotted_block, "30 x 20 x 12 mm block with a 6 mm wide, 6 mm deep slot"),
+    "tee": (tee, "30 mm wide T-section bar with overhanging undersides"),
 }
 
 

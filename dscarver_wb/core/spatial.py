@@ -1,0 +1,80 @@
+"""Spatial queries against a triangle mesh: rays in Embree (embreex), nearest points and inside
+tests in libigl's AABB tree and fast winding numbers. Built once per mesh, asked many times."""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ThreadPoolExecutor
+
+import igl
+import numpy as np
+from embreex import rtcore_scene
+from embreex.mesh_construction import TriangleMesh
+
+from .mesh import TriMesh
+
+# Rays per call into Embree: large enough to amortise the call, small enough to bound memory.
+CHUNK = 1 << 18
+THREADS = max(1, min(4, os.cpu_count() or 1))
+
+
+class RayScene:
+    """A mesh in an Embree scene. `occluded` answers, for many rays at once, whether the segment
+    origin + t * direction, 0 < t < length, meets the surface."""
+
+    def __init__(self, mesh: TriMesh):
+        self.mesh = mesh
+        self._scene = rtcore_scene.EmbreeScene()
+        # Keep a reference: Embree reads the triangles from this buffer.
+        self._triangles = np.ascontiguousarray(mesh.vertices[mesh.faces], dtype=np.float32)
+        TriangleMesh(self._scene, self._triangles)
+        self.rays_cast = 0
+
+    def occluded(self, origins: np.ndarray, directions: np.ndarray, lengths) -> np.ndarray:
+        """Boolean per ray. `lengths` is a scalar or one per ray; np.inf for unbounded rays."""
+        origins = np.ascontiguousarray(origins, dtype=np.float32).reshape(-1, 3)
+        directions = np.ascontiguousarray(directions, dtype=np.float32).reshape(-1, 3)
+        n = len(origins)
+        far = np.broadcast_to(np.asarray(lengths, dtype=np.float64), (n,))
+        far = np.ascontiguousarray(np.minimum(far, 1e30), dtype=np.float32)
+        self.rays_cast += n
+        if n == 0:
+            return np.zeros(0, dtype=bool)
+        starts = range(0, n, CHUNK)
+
+        def run(start: int) -> np.ndarray:
+            stop = min(start + CHUNK, n)
+            hit = self._scene.run(origins[start:stop], directions[start:stop],
+                                  dists=far[start:stop].copy(), query="OCCLUDED")
+            return np.asarray(hit) != -1
+
+        if n <= CHUNK or THREADS == 1:
+            return np.concatenate([run(s) for s in starts])
+        with ThreadPoolExecutor(THREADS) as pool:  # Embree releases the GIL while it traces
+            return np.concatenate(list(pool.map(run, starts)))
+
+
+class NearestPoints:
+    """Closest points on the surface and inside tests, with the AABB tree built once."""
+
+    def __init__(self, mesh: TriMesh):
+        self.mesh = mesh
+        self._faces = np.ascontiguousarray(mesh.faces, dtype=np.int32)
+        self._tree = igl.AABB_f64_3()
+        self._tree.init(mesh.vertices, self._faces)
+
+    def nearest(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(distance, closest point) for each point."""
+        points = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
+        if not len(points):
+            return np.zeros(0), np.zeros((0, 3))
+        squared, _, closest = self._tree.squared_distance(self.mesh.vertices, self._faces, points,
+                                                          return_index=True, return_closest_point=True)
+        return np.sqrt(np.asarray(squared).ravel()), np.asarray(closest).reshape(-1, 3)
+
+    def inside(self, points: np.ndarray) -> np.ndarray:
+        """Whether each point lies inside the closed surface (winding number above one half)."""
+        points = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
+        if not len(points):
+            return np.zeros(0, dtype=bool)
+        return igl.fast_winding_number_for_meshes(self.mesh.vertices, self.mesh.faces, points) > 0.5
