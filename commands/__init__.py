@@ -1,12 +1,15 @@
 """GUI commands of the DSCarver workbench (imported only when the workbench is activated)."""
 
-COMMAND_NAMES = ["DSCarver_Inspect"]
+COMMAND_NAMES = ["DSCarver_Inspect", "DSCarver_Accessibility"]
 
 
 def register():
     import FreeCADGui
 
+    from .accessibility import AnalyseAccessibility
     from .inspect_part import InspectPart
 
-    if "DSCarver_Inspect" not in FreeCADGui.listCommands():
-        FreeCADGui.addCommand("DSCarver_Inspect", InspectPart())
+    commands = {"DSCarver_Inspect": InspectPart, "DSCarver_Accessibility": AnalyseAccessibility}
+    for name in COMMAND_NAMES:
+        if name not in FreeCADGui.listCommands():
+            FreeCADGui.addCommand(name, commands[name]())

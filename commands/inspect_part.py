@@ -1,19 +1,10 @@
 """Inspect the selected part: the same validation report as `dscarver inspect`, in the report view."""
 
 import FreeCAD
-import FreeCADGui
 
 from dscarver_wb.environment import resource
 
-
-def _selected_part():
-    selection = FreeCADGui.Selection.getSelection()
-    if len(selection) != 1:
-        return None
-    obj = selection[0]
-    has_mesh = hasattr(obj, "Mesh") and hasattr(obj.Mesh, "Topology")
-    has_shape = hasattr(obj, "Shape") and not obj.Shape.isNull() and bool(obj.Shape.Faces)
-    return obj if has_mesh or has_shape else None
+from .selection import selected_part
 
 
 class InspectPart:
@@ -24,7 +15,7 @@ class InspectPart:
                            "its size, genus, curvature and any problems (select one mesh or solid)"}
 
     def IsActive(self):
-        return FreeCAD.ActiveDocument is not None and _selected_part() is not None
+        return FreeCAD.ActiveDocument is not None and selected_part() is not None
 
     def Activated(self):
         from dscarver_wb.app.partmesh import mesh_from_object
@@ -32,7 +23,7 @@ class InspectPart:
         from dscarver_wb.core.errors import DSCarverError
         from dscarver_wb.core.validation import validate
 
-        obj = _selected_part()
+        obj = selected_part()
         try:
             mesh = mesh_from_object(obj)
             report = validate(mesh)

@@ -3,6 +3,9 @@
     dscarver inspect MESH [--scale-to MM] [--open] [--repair STEPS --write OUT] [--json]
     dscarver inspect DOC.FCStd --object NAME
     dscarver sample-model NAME OUT | --list
+    dscarver accessibility MESH [--scale-to MM] [cutter sizes] [--cells N] [--directions N]
+                                [--orientations N] [--sampling uniform|random] [--seed S]
+                                [--cone DEG] [--tilt DEG] [--png OUT.png] [--json] [--save DOC.FCStd]
 
 Exit status: 0 valid, 1 the mesh fails validation, 2 the input cannot be used at all.
 Errors are one line on stderr, never a traceback.
@@ -153,6 +156,81 @@ def cmd_sample_model(args) -> int:
     return 0
 
 
+def _progress_printer(stream=sys.stderr):
+    """One line per stage, as stages begin."""
+    seen = set()
+
+    def show(stage: str, fraction: float) -> None:
+        if stage not in seen:
+            seen.add(stage)
+            print(f"dscarver: {stage} ...", file=stream, flush=True)
+    return show
+
+
+def format_accessibility(summary: dict) -> str:
+    t = summary["timings"]
+    lines = [f"{summary['model']}: accessibility for a {summary['cutter_text']}",
+             f"  cells           {summary['cells']} ({summary['counts']['probes']} probe points)",
+             f"  tool directions {summary['directions']} ({summary['direction_spacing_deg']:.1f} deg apart)",
+             f"  orientations    {summary['orientations']} ({summary['settings']['sampling']}), "
+             f"tilt limit {summary['settings']['tilt_limit']:g} deg, cone {summary['settings']['cone_angle']:g} deg",
+             f"  area            {summary['area']:.1f} mm^2, reached {summary['accessible_area']:.1f}, "
+             f"unreachable {summary['inaccessible_area']:.1f} ({summary['inaccessible_cells']} cells)",
+             f"  best single orientation reaches {summary['best_orientation_cells']} cells, up = "
+             + "(" + ", ".join(f"{v:.3f}" for v in summary["best_orientation"]) + ")"]
+    if summary["ball_residual_area"] > 0:
+        lines.append(f"  ball leaves material (dents narrower than it) on {summary['ball_residual_area']:.1f} "
+                     f"mm^2 of reached cells")
+    for region in summary["inaccessible_regions"][:10]:
+        c = region["centre"]
+        lines.append(f"  unreachable     {region['area']:7.1f} mm^2 at ({c[0]:.1f}, {c[1]:.1f}, {c[2]:.1f}): "
+                     f"{region['reason']} ({region['cells']} cells)")
+    if len(summary["inaccessible_regions"]) > 10:
+        lines.append(f"  ... and {len(summary['inaccessible_regions']) - 10} smaller unreachable regions")
+    lines.append("  time            " + ", ".join(f"{k} {v:.2f} s" for k, v in t.items())
+                 + f"; total {sum(t.values()):.2f} s; {summary['counts']['rays']:,} rays")
+    return "\n".join(lines)
+
+
+def cmd_accessibility(args) -> int:
+    import FreeCAD
+
+    from .app import accessibility, progress
+    from .app.partmesh import mesh_to_feature
+
+    mesh = load_input(args.mesh, args.object)
+    if args.scale_to is not None:
+        mesh = scaled_to(mesh, args.scale_to)
+    document = FreeCAD.newDocument("DSCarverAccessibility")
+    try:
+        part = mesh_to_feature(document, mesh, "Part")
+        values = dict(BallDiameter=args.ball_diameter, FluteLength=args.flute_length or 2.0 * args.ball_diameter,
+                      ShankDiameter=args.shank_diameter or args.ball_diameter, Stickout=args.stickout,
+                      HolderDiameter=args.holder_diameter, HolderLength=args.holder_length,
+                      CellCount=args.cells, DirectionCount=args.directions,
+                      OrientationCount=args.orientations, OrientationSampling=args.sampling.capitalize(),
+                      Seed=args.seed, ConeAngle=args.cone, TiltLimit=args.tilt)
+        obj = accessibility.create(document, part, **values)
+        with progress.reporting(_progress_printer()):
+            document.recompute()
+        if "Invalid" in obj.State:  # the object's own message, already worded for the user
+            raise DSCarverError(obj.getStatusString())
+        result = obj.Proxy.result(obj)
+        summary = result.summary() | {"cutter_text": result.cutter.describe()}
+        if args.png:
+            from .pictures import accessibility_figure
+
+            accessibility_figure(result, args.png)
+            print(f"wrote {args.png}", file=sys.stderr)
+        if args.save:
+            document.saveAs(os.path.abspath(args.save))
+            print(f"wrote {args.save}", file=sys.stderr)
+        print(json.dumps(summary, indent=2) if args.json else format_accessibility(summary))
+        return 0
+    finally:
+        FreeCAD.closeDocument(document.Name)
+
+
 def parser() -> argparse.ArgumentParser:
     top = argparse.ArgumentParser(prog="dscarver", description="DSCarver: setup and Fermat-spiral "
                                   "finishing planning for 3+2-axis CNC, on FreeCAD")
@@ -174,6 +252,32 @@ def parser() -> argparse.ArgumentParser:
     model.add_argument("out", nargs="?", help="output mesh file (.stl, .obj, .off, .ply)")
     model.add_argument("--list", action="store_true", help="list the sample models")
     model.set_defaults(run=cmd_sample_model)
+    access = sub.add_parser("accessibility", help="which cells a ball-end cutter reaches, from which "
+                            "orientations (a DSCarver Accessibility object, recomputed headless)")
+    access.add_argument("mesh", help="a closed mesh (.stl, .obj, .off, .ply) or a .FCStd with --object")
+    access.add_argument("--object", help="the part's name or label inside a .FCStd document")
+    access.add_argument("--scale-to", type=float, metavar="MM", help="scale so the longest side is MM mm")
+    access.add_argument("--ball-diameter", type=float, default=4.0, metavar="MM", help="default 4")
+    access.add_argument("--flute-length", type=float, metavar="MM", help="from the tip; default 2 x diameter")
+    access.add_argument("--shank-diameter", type=float, metavar="MM", help="default: the ball's diameter")
+    access.add_argument("--stickout", type=float, default=0.0, metavar="MM",
+                        help="tool length out of the holder (with --holder-diameter)")
+    access.add_argument("--holder-diameter", type=float, default=0.0, metavar="MM", help="default: no holder")
+    access.add_argument("--holder-length", type=float, default=0.0, metavar="MM")
+    access.add_argument("--cells", type=int, default=2000, help="surface cells (default 2000)")
+    access.add_argument("--directions", type=int, default=1000, help="tool directions (default 1000)")
+    access.add_argument("--orientations", type=int, default=1000, help="object orientations (default 1000)")
+    access.add_argument("--sampling", choices=["uniform", "random"], default="uniform",
+                        help="of the orientations (default uniform)")
+    access.add_argument("--seed", type=int, default=0)
+    access.add_argument("--cone", type=float, default=90.0, metavar="DEG",
+                        help="largest tool-to-normal angle (default 90)")
+    access.add_argument("--tilt", type=float, default=90.0, metavar="DEG",
+                        help="largest tool-to-vertical angle of the machine (default 90)")
+    access.add_argument("--png", metavar="OUT.png", help="picture: part by reach, Gaussian-sphere map")
+    access.add_argument("--json", action="store_true", help="print the summary as JSON")
+    access.add_argument("--save", metavar="DOC.FCStd", help="save the FreeCAD document with its results")
+    access.set_defaults(run=cmd_accessibility)
     return top
 
 

@@ -2,8 +2,9 @@
 and the workbench visible to a plain FreeCAD.
 
 1. Write `dscarver-freecad.pth` into the venv's site-packages with FreeCAD's library folder, its
-   Mod/Path folder (PathScripts) and its Ext folder (the PySide shim), so `import FreeCAD, Path`
-   works in the venv.
+   Mod/Path folder (PathScripts), its Ext folder (the PySide shim) and its Mod folder (so that
+   FreeCAD can load the Python side of the modules a document needs, e.g. PartDesign for the
+   bodies of CAM tool bits), so `import FreeCAD, Path` works in the venv.
 2. Link the addon folder into FreeCAD's user Mod folder (asked of FreeCAD itself), so `freecad` and
    `freecadcmd` started anywhere load the workbench, which then finds this venv (Init.py).
 Idempotent: a second run changes nothing.
@@ -22,12 +23,13 @@ CANDIDATE_ROOTS = ("/usr/lib/freecad", "/usr/lib/freecad-python3", "/usr/local/l
 
 
 def freecad_paths() -> list[str]:
-    """FreeCAD's library folder (FreeCAD.so), Mod/Path and Ext, under the first root that has them.
+    """FreeCAD's library folder (FreeCAD.so), Mod/Path, Ext and Mod, under the first root that has
+    them.
 
     Debian's /usr/lib/freecad/lib is an alternatives link to the real folder; keep the link so that
     the paths survive a switch of alternatives."""
     for root in CANDIDATE_ROOTS:
-        paths = [os.path.join(root, sub) for sub in ("lib", "Mod/Path", "Ext")]
+        paths = [os.path.join(root, sub) for sub in ("lib", "Mod/Path", "Ext", "Mod")]
         if os.path.isfile(os.path.join(paths[0], "FreeCAD.so")) and all(map(os.path.isdir, paths[1:])):
             return paths
     sys.exit("dscarver setup: FreeCAD (lib/FreeCAD.so, Mod/Path, Ext) was not found under "

@@ -51,6 +51,27 @@ def probe():
         FreeCADGui.Selection.clearSelection()
         FreeCADGui.activeDocument().activeView().saveImage(view_png, 800, 600, "White")
         result["view_png"] = view_png
+
+        # Accessibility analysis of the same part, through the command, shown in its colours.
+        FreeCADGui.Selection.clearSelection()
+        result["accessibility_active_without_selection"] = FreeCADGui.Command.get(
+            "DSCarver_Accessibility").isActive() if hasattr(FreeCADGui, "Command") else None
+        FreeCADGui.Selection.addSelection(part)
+        FreeCADGui.runCommand("DSCarver_Accessibility")
+        analysis = [o for o in document.Objects if o.Name.startswith("Accessibility")][0]
+        result["accessibility_state"] = list(analysis.State)
+        result["accessibility_cells"] = analysis.Cells
+        result["accessibility_view_proxy"] = type(analysis.ViewObject.Proxy).__name__
+        result["part_hidden"] = not part.ViewObject.Visibility
+        FreeCADGui.Selection.clearSelection()
+        view = FreeCADGui.activeDocument().activeView()
+        view.viewIsometric()
+        view.fitAll()
+        for _ in range(20):
+            QtGui.QApplication.processEvents()
+        accessibility_png = os.environ["DSCARVER_GUI_PROBE_PNG"].replace(".png", "-accessibility.png")
+        view.saveImage(accessibility_png, 1000, 600, "White")
+        result["accessibility_png"] = accessibility_png
         FreeCAD.closeDocument(document.Name)
     except Exception:
         result["error"] = traceback.format_exc()

@@ -137,7 +137,7 @@ def test_real_mesh_bunny():
 
 
 @pytest.mark.parametrize("make, error, words", [
-    (lambda: analyse(sample_models.relief(31), Cutter.ball_end(4.0), COARSE), MeshError, "open"),
+    (lambda: analyse(sample_models.relief(31), Cutter.ball_end(4.0), COARSE), MeshError, "not closed"),
     (lambda: analyse(sample_models.icosphere(1.5, 2), Cutter.ball_end(4.0), COARSE), InputError,
      "as large as the whole part"),
     (lambda: Cutter.ball_end(0.0), InputError, "must be positive"),

@@ -86,3 +86,42 @@ def test_sample_model_list_and_unknown_name(tmp_path):
     assert "blob" in listing.stdout and "relief" in listing.stdout
     bad = run("sample-model", "teapot", tmp_path / "t.stl")
     assert bad.returncode == 2 and "choose one of blob" in bad.stderr
+
+
+ACCESSIBILITY_COARSE = ("--cells", 400, "--directions", 300, "--orientations", 200)
+
+
+def test_accessibility_of_a_slotted_block_with_picture_json_and_document(tmp_path):
+    part = tmp_path / "slotted.stl"
+    assert run("sample-model", "slotted", part).returncode == 0
+    png, document = tmp_path / "slotted.png", tmp_path / "slotted.FCStd"
+    result = run("accessibility", part, *ACCESSIBILITY_COARSE, "--png", png, "--save", document, "--json")
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout)
+    assert summary["cells"] == 400 and summary["orientations"] == 200
+    # The slot's two sharp inner edges are where the 4 mm ball cannot go.
+    assert summary["inaccessible_regions"][0]["reason"] == "ball does not fit"
+    assert 0 < summary["inaccessible_area"] < 0.2 * summary["area"]
+    for stage in ("cells", "ray casting"):
+        assert f"dscarver: {stage} ..." in result.stderr  # a progress line per stage
+    from matplotlib.image import imread
+    assert imread(str(png)).shape[:2] == (1100, 1100)
+    assert document.stat().st_size > 10_000
+
+
+def test_accessibility_text_report_on_a_shared_mesh():
+    result = run("accessibility", SHARED_MESHES / "kitten.obj", "--scale-to", 60, *ACCESSIBILITY_COARSE,
+                 "--ball-diameter", 4, "--tilt", 60)
+    assert result.returncode == 0, result.stderr
+    out = result.stdout
+    assert "kitten: accessibility for a 4 mm ball" in out
+    assert "tilt limit 60 deg" in out and "unreachable" in out and "rays" in out
+
+
+def test_accessibility_refuses_an_open_surface_without_traceback(tmp_path):
+    part = tmp_path / "relief.stl"
+    run("sample-model", "relief", part)
+    result = run("accessibility", part, *ACCESSIBILITY_COARSE)
+    assert result.returncode == 2
+    assert "not closed" in result.stderr and "What to do" in result.stderr
+    assert "Traceback" not in result.stderr

@@ -106,6 +106,9 @@ class TestInspectDocument(FreeCADDocumentCase):
 class TestWorkbenchEnvironment(unittest.TestCase):
     def test_dependencies_import_in_this_interpreter(self):
         import CGAL.CGAL_Polygon_mesh_processing  # noqa: F401
+        import embreex.rtcore_scene  # noqa: F401
+        import igl  # noqa: F401
+        import matplotlib  # noqa: F401
         import openmesh  # noqa: F401
         import scipy
 

@@ -30,7 +30,23 @@ def test_workbench_loads_in_the_gui(tmp_path):
     assert png.stat().st_size > 10_000
     view = Path(result["view_png"])
     assert view.stat().st_size > 5_000   # the part was rendered, not an empty white image
+    # Accessibility: the command is greyed out without a part, then colours the part by reach.
+    assert result["accessibility_active_without_selection"] is False
+    assert "Invalid" not in result["accessibility_state"]
+    assert result["accessibility_cells"] == 2000
+    assert result["accessibility_view_proxy"] == "ViewProviderAccessibility"
+    assert result["part_hidden"] is True
+    accessibility = Path(result["accessibility_png"])
+    assert distinct_colours(accessibility) > 50  # a coloured part and sphere map, not flat grey
     keep = os.environ.get("DSCARVER_SCREENSHOT_DIR")   # to refresh the pictures in docs/
     if keep:
         shutil.copy(png, Path(keep) / "workbench-loaded.png")
         shutil.copy(view, Path(keep) / "sample-blob-view.png")
+        shutil.copy(accessibility, Path(keep) / "accessibility-view.png")
+
+
+def distinct_colours(png: Path) -> int:
+    from matplotlib.image import imread
+
+    pixels = (imread(str(png))[:, :, :3] * 255).astype(int).reshape(-1, 3)
+    return len({tuple(p) for p in pixels[:: max(1, len(pixels) // 20000)]})

@@ -42,7 +42,7 @@ from . import validation
 from .cells import SurfaceCells, SurfaceSamples, voronoi_cells
 from .cutter import Body, Cutter
 from .directions import perpendicular_frames, spacing_degrees, sphere_directions
-from .errors import InputError
+from .errors import InputError, MeshError
 from .mesh import TriMesh, face_normals, longest_side, vertex_normals
 from .spatial import NearestPoints, RayScene
 
@@ -275,7 +275,14 @@ class Accessibility:
 
 def check_part(mesh: TriMesh, cutter: Cutter) -> None:
     """The part must be a closed, valid solid skin that the cutter is not larger than."""
-    validation.validate(mesh, closed=True).raise_if_invalid()
+    report = validation.validate(mesh, closed=True)
+    if "open-boundary" in {issue.code for issue in report.errors}:
+        issue = next(i for i in report.errors if i.code == "open-boundary")
+        raise MeshError(f"mesh '{mesh.name}': {issue.message}", issue.where,
+                        "accessibility needs the whole skin of a solid, or rays pass through the "
+                        "holes: close them in a mesh editor (FreeCAD Mesh: 'Fill holes') or repair "
+                        "'weld' if they are unwelded seams", issues=report.errors)
+    report.raise_if_invalid()
     size = longest_side(mesh.vertices)
     if cutter.diameter >= size:
         raise InputError(f"the cutter ({cutter.diameter:g} mm ball) is as large as the whole part "
@@ -476,6 +483,5 @@ def analyse(mesh: TriMesh, cutter: Cutter, settings: AccessibilitySettings = Acc
     np.maximum.at(cell_residual, incidence.row, residual[incidence.col])
     cell_orientations = (cell_directions.astype(np.float32) @ within.astype(np.float32)) > 0.5
     lap("orientations")
-    report("done", 1.0)
     return Accessibility(mesh, cutter, settings, cells, directions, orientations, cell_directions,
                          cell_orientations, cell_fits, cell_residual, timings, counts)

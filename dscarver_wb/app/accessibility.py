@@ -1,0 +1,225 @@
+"""`DSCarver Accessibility`: the accessibility analysis of a part as a FreeCAD document object.
+
+Properties in (the part, the cutter or a CAM tool controller, counts, angles), one core call
+(core.accessibility.analyse), results out: summary properties for macros and the property view,
+and the whole result as a file inside the document (ResultFile, an .npz), so that a saved document
+reopens with its results and no recompute. `obj.Proxy.result(obj)` gives the core result object:
+
+    acc = obj.Proxy.result(obj)
+    acc.orientations_of_cell(12)      # indices into acc.orientations (unit vectors, part frame)
+    acc.cells_of_orientation(3)       # cells that orientation reaches
+    acc.reached_from((0, 0, 1))       # cells reached with the part's +z up on the table
+    acc.inaccessible_regions()        # unreachable areas: area, centre, reason
+
+Bad input puts the object into FreeCAD's error state with the message (and clears old results).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import tempfile
+
+import FreeCAD
+
+from ..core.accessibility import Accessibility, AccessibilitySettings, analyse
+from ..core.cutter import Cutter
+from ..core.directions import SAMPLINGS
+from ..core.errors import DSCarverError, InputError
+from . import progress
+from .partmesh import mesh_from_object
+from .toolbits import cutter_from_tool_controller
+
+TYPE_NAME = "DSCarver Accessibility"
+# (type, name, group, tooltip, default)
+INPUTS = [
+    ("App::PropertyLink", "Part", "Part", "The part to analyse: a mesh or a Part shape, in mm", None),
+    ("App::PropertyLink", "ToolController", "Cutter",
+     "A CAM tool controller with a ball-end bit; when set, the ball, flute and shank sizes and the "
+     "stickout are read from its tool", None),
+    ("App::PropertyLength", "BallDiameter", "Cutter", "Diameter of the ball-end cutter", 4.0),
+    ("App::PropertyLength", "FluteLength", "Cutter", "Length of the flutes, measured from the tip", 8.0),
+    ("App::PropertyLength", "ShankDiameter", "Cutter", "Diameter of the shank above the flutes", 4.0),
+    ("App::PropertyLength", "Stickout", "Cutter",
+     "Length of the tool out of the holder (used with a holder; without one the shank counts as "
+     "long as needed)", 0.0),
+    ("App::PropertyLength", "HolderDiameter", "Cutter", "Diameter of the tool holder (0: no holder)", 0.0),
+    ("App::PropertyLength", "HolderLength", "Cutter", "Length of the holder up to the spindle nose", 0.0),
+    ("App::PropertyInteger", "CellCount", "Sampling", "Number of surface cells (Voronoi cells)", 2000),
+    ("App::PropertyInteger", "DirectionCount", "Sampling", "Tool directions tried at each cell", 1000),
+    ("App::PropertyInteger", "OrientationCount", "Sampling", "Candidate object orientations", 1000),
+    ("App::PropertyEnumeration", "OrientationSampling", "Sampling",
+     "Orientations on the Gaussian sphere: uniform (Fibonacci) or random", None),
+    ("App::PropertyInteger", "Seed", "Sampling", "Seed of the cell sites and random orientations", 0),
+    ("App::PropertyAngle", "ConeAngle", "Machine",
+     "Largest angle between the tool axis and the surface normal (the paper: 90 degrees)", 90.0),
+    ("App::PropertyAngle", "TiltLimit", "Machine",
+     "Largest angle between the tool axis and the machine's vertical (cutter pointing down)", 90.0),
+    ("App::PropertyLength", "Clearance", "Machine", "Closer than this counts as touching", 0.01),
+    ("App::PropertyLength", "ReachTolerance", "Machine",
+     "Most material the ball may leave on a point that counts as reached (0: a quarter of the "
+     "ball radius)", 0.0),
+]
+OUTPUT = 8 | 1  # Prop_Output | Prop_ReadOnly: results never trigger a recompute, users cannot edit
+RESULTS = [
+    ("App::PropertyFileIncluded", "ResultFile", "The whole result, kept in the document (.npz)"),
+    ("App::PropertyInteger", "Cells", "Number of cells analysed"),
+    ("App::PropertyArea", "SurfaceArea", "Area of the part's surface"),
+    ("App::PropertyArea", "AccessibleArea", "Area some orientation reaches"),
+    ("App::PropertyArea", "InaccessibleArea", "Area no sampled orientation reaches"),
+    ("App::PropertyInteger", "InaccessibleCells", "Cells no sampled orientation reaches"),
+    ("App::PropertyIntegerList", "CellReach", "Per cell, how many orientations reach it"),
+    ("App::PropertyVectorList", "Orientations", "The candidate orientations (part direction that points up)"),
+    ("App::PropertyIntegerList", "OrientationReach", "Per orientation, how many cells it reaches"),
+    ("App::PropertyString", "Report", "Summary of the analysis (JSON)"),
+]
+SAMPLING_NAMES = [s.capitalize() for s in SAMPLINGS]
+
+
+def _add_properties(obj) -> None:
+    for kind, name, group, tip, default in INPUTS:
+        if name not in obj.PropertiesList:
+            obj.addProperty(kind, name, group, tip)
+            if kind == "App::PropertyEnumeration":
+                setattr(obj, name, SAMPLING_NAMES)
+            elif default is not None:
+                setattr(obj, name, default)
+    for kind, name, tip in RESULTS:
+        if name not in obj.PropertiesList:
+            obj.addProperty(kind, name, "Results", tip, OUTPUT)
+    obj.setEditorMode("ResultFile", 2)  # hidden: Python reads it through Proxy.result(obj)
+
+
+class AccessibilityFeature:
+    def __init__(self, obj):
+        _add_properties(obj)
+        obj.Proxy = self
+
+    # FreeCAD saves proxies by module and class name only; there is no state of our own.
+    def __getstate__(self):
+        return None
+
+    def __setstate__(self, state):
+        return None
+
+    def dumps(self):
+        return None
+
+    def loads(self, state):
+        return None
+
+    def onDocumentRestored(self, obj):
+        _add_properties(obj)  # documents of older versions gain new properties
+
+    def onChanged(self, obj, prop):
+        if prop == "ToolController":
+            linked = obj.ToolController is not None
+            for name in ("BallDiameter", "FluteLength", "ShankDiameter"):
+                obj.setEditorMode(name, 1 if linked else 0)
+
+    # Inputs
+    def cutter(self, obj) -> Cutter:
+        holder, holder_length = obj.HolderDiameter.Value, obj.HolderLength.Value
+        if obj.ToolController is not None:
+            cutter = cutter_from_tool_controller(obj.ToolController, holder, holder_length)
+            if holder > 0 and obj.Stickout.Value > 0:  # an explicit stickout wins over the bit's Length
+                cutter = dataclasses.replace(cutter, stickout=obj.Stickout.Value)
+            return cutter
+        return Cutter(ball_radius=obj.BallDiameter.Value / 2.0, flute_length=obj.FluteLength.Value,
+                      shank_diameter=obj.ShankDiameter.Value,
+                      stickout=obj.Stickout.Value if holder > 0 else math.inf,
+                      holder_diameter=holder, holder_length=holder_length, name=obj.Label)
+
+    def settings(self, obj) -> AccessibilitySettings:
+        return AccessibilitySettings(
+            cell_count=obj.CellCount, direction_count=obj.DirectionCount,
+            orientation_count=obj.OrientationCount, sampling=obj.OrientationSampling.lower(),
+            seed=obj.Seed, cone_angle=obj.ConeAngle.Value, tilt_limit=obj.TiltLimit.Value,
+            clearance=obj.Clearance.Value,
+            reach_tolerance=obj.ReachTolerance.Value if obj.ReachTolerance.Value > 0 else None)
+
+    def execute(self, obj):
+        try:
+            if obj.Part is None:
+                raise InputError("no part is linked", obj.Label,
+                                 "set the Part property to a mesh or a Part shape")
+            cutter = self.cutter(obj)
+            result = analyse(mesh_from_object(obj.Part), cutter, self.settings(obj), progress=progress.report)
+        except DSCarverError as exc:
+            self._clear(obj)
+            FreeCAD.Console.PrintError(f"{obj.Label}: {exc}\n")
+            raise
+        self._store(obj, result)
+
+    # Results
+    def result(self, obj) -> Accessibility:
+        """The core result, read from the document's copy of ResultFile once and cached."""
+        cached = getattr(self, "_result", None)
+        if cached is not None and cached[0] == obj.ResultFile:
+            return cached[1]
+        if not obj.ResultFile or not os.path.isfile(obj.ResultFile) or not os.path.getsize(obj.ResultFile):
+            raise InputError("the accessibility analysis has no results", obj.Label,
+                             "recompute it (and fix any error it reports)")
+        result = Accessibility.load(obj.ResultFile)
+        self._result = (obj.ResultFile, result)
+        return result
+
+    def _store(self, obj, result: Accessibility) -> None:
+        handle, path = tempfile.mkstemp(prefix="accessibility-", suffix=".npz")
+        try:
+            with os.fdopen(handle, "wb") as out:
+                out.write(result.to_bytes())
+            obj.ResultFile = path  # FreeCAD copies the file into the document
+        finally:
+            os.remove(path)
+        obj.Cells = result.cell_count
+        obj.SurfaceArea = result.total_area
+        obj.AccessibleArea = result.accessible_area
+        obj.InaccessibleArea = result.inaccessible_area
+        obj.InaccessibleCells = int((~result.accessible).sum())
+        obj.CellReach = [int(v) for v in result.reach]
+        obj.Orientations = [FreeCAD.Vector(*map(float, u)) for u in result.orientations]
+        obj.OrientationReach = [int(v) for v in result.orientation_reach]
+        obj.Report = json.dumps(result.summary())
+        self._result = (obj.ResultFile, result)
+
+    def _clear(self, obj) -> None:
+        self._result = None
+        # A file property cannot be emptied: an empty file stands for "no result".
+        handle, path = tempfile.mkstemp(prefix="accessibility-none-", suffix=".npz")
+        os.close(handle)
+        try:
+            obj.ResultFile = path
+        finally:
+            os.remove(path)
+        obj.Cells = 0
+        for name in ("SurfaceArea", "AccessibleArea", "InaccessibleArea"):
+            setattr(obj, name, 0.0)
+        obj.InaccessibleCells = 0
+        obj.CellReach, obj.Orientations, obj.OrientationReach = [], [], []
+        obj.Report = ""
+
+
+def create(document, part, name: str = "Accessibility", **values):
+    """Add a `DSCarver Accessibility` object for `part` to `document`; `values` set its input
+    properties by name (e.g. CellCount=500, BallDiameter=4.0). Not recomputed yet."""
+    obj = document.addObject("App::FeaturePython", name)
+    AccessibilityFeature(obj)
+    obj.Label = f"Accessibility of {part.Label}" if part is not None else TYPE_NAME
+    obj.Part = part
+    known = {entry[1] for entry in INPUTS}
+    for key, value in values.items():
+        if key not in known:
+            document.removeObject(obj.Name)
+            raise InputError(f"'{key}' is not a property of {TYPE_NAME}", name,
+                             "use one of: " + ", ".join(sorted(known)))
+        setattr(obj, key, value)
+    if FreeCAD.GuiUp:
+        from .accessibility_view import ViewProviderAccessibility
+
+        ViewProviderAccessibility(obj.ViewObject)
+        if part is not None and part.ViewObject is not None:
+            part.ViewObject.Visibility = False  # the analysis draws the part in its colours
+    return obj

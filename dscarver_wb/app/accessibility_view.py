@@ -1,0 +1,109 @@
+"""GUI view of `DSCarver Accessibility`: the part coloured by how many orientations reach each cell
+(the paper's figure 6c), and beside it the Gaussian sphere coloured by how many cells each
+orientation reaches (a point u on the sphere is the orientation with the part's u pointing up)."""
+
+from __future__ import annotations
+
+import numpy as np
+from pivy import coin
+from scipy.spatial import cKDTree
+
+from ..colours import count_colours
+from ..core.errors import DSCarverError
+from ..core.mesh import bounding_box, longest_side
+from ..core.sample_models import icosphere
+from ..environment import resource
+
+SPHERE_SUBDIVISIONS = 4
+
+
+def _face_set(vertices: np.ndarray, faces: np.ndarray, colours: np.ndarray, per_vertex: bool) -> coin.SoSeparator:
+    node = coin.SoSeparator()
+    hints = coin.SoShapeHints()
+    hints.vertexOrdering = coin.SoShapeHints.COUNTERCLOCKWISE
+    hints.shapeType = coin.SoShapeHints.SOLID
+    material = coin.SoMaterial()
+    material.diffuseColor.setValues(0, len(colours), colours.tolist())
+    binding = coin.SoMaterialBinding()
+    binding.value = coin.SoMaterialBinding.PER_VERTEX_INDEXED if per_vertex else coin.SoMaterialBinding.PER_FACE
+    coordinates = coin.SoCoordinate3()
+    coordinates.point.setValues(0, len(vertices), vertices.tolist())
+    face_set = coin.SoIndexedFaceSet()
+    index = np.concatenate([faces, -np.ones((len(faces), 1), dtype=faces.dtype)], axis=1).ravel()
+    face_set.coordIndex.setValues(0, len(index), index.tolist())
+    if per_vertex:
+        face_set.materialIndex.setValues(0, len(index), index.tolist())
+    for child in (hints, material, binding, coordinates, face_set):
+        node.addChild(child)
+    return node
+
+
+def sphere_map_geometry(result, centre: np.ndarray, radius: float):
+    """Vertices, faces and per-vertex colours of the Gaussian-sphere map."""
+    sphere = icosphere(1.0, SPHERE_SUBDIVISIONS)
+    _, nearest = cKDTree(result.orientations).query(sphere.vertices)
+    colours = count_colours(result.orientation_reach[nearest])
+    return centre + radius * sphere.vertices, sphere.faces, colours
+
+
+class ViewProviderAccessibility:
+    def __init__(self, vobj):
+        vobj.Proxy = self
+
+    def attach(self, vobj):
+        self.Object = vobj.Object
+        self.root = coin.SoSeparator()
+        vobj.addDisplayMode(self.root, "Reach")
+        self._rebuild(vobj.Object)
+
+    def getDisplayModes(self, vobj):
+        return ["Reach"]
+
+    def getDefaultDisplayMode(self):
+        return "Reach"
+
+    def setDisplayMode(self, mode):
+        return mode
+
+    def updateData(self, obj, prop):
+        if prop == "ResultFile":
+            self._rebuild(obj)
+
+    def getIcon(self):
+        return resource("icons", "accessibility.svg")
+
+    def claimChildren(self):
+        part = getattr(self.Object, "Part", None)
+        return [part] if part is not None else []
+
+    def __getstate__(self):
+        return None
+
+    def __setstate__(self, state):
+        return None
+
+    def dumps(self):
+        return None
+
+    def loads(self, state):
+        return None
+
+    def _rebuild(self, obj):
+        root = getattr(self, "root", None)
+        if root is None:
+            return
+        root.removeAllChildren()
+        if not getattr(obj, "ResultFile", ""):
+            return
+        try:
+            result = obj.Proxy.result(obj)
+        except DSCarverError:
+            return
+        cells = result.cells
+        colours = count_colours(result.reach[cells.face_cell])
+        root.addChild(_face_set(cells.mesh.vertices, cells.mesh.faces, colours, per_vertex=False))
+        lo, hi = bounding_box(cells.mesh.vertices)
+        radius = 0.3 * longest_side(cells.mesh.vertices)
+        centre = np.array([hi[0] + 2.5 * radius, (lo[1] + hi[1]) / 2.0, (lo[2] + hi[2]) / 2.0])
+        vertices, faces, sphere_colours = sphere_map_geometry(result, centre, radius)
+        root.addChild(_face_set(vertices, faces, sphere_colours, per_vertex=True))
