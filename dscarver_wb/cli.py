@@ -5,7 +5,10 @@
     dscarver sample-model NAME OUT | --list
     dscarver accessibility MESH [--scale-to MM] [cutter sizes] [--cells N] [--directions N]
                                 [--orientations N] [--sampling uniform|random] [--seed S]
-                                [--cone DEG] [--tilt DEG] [--png OUT.png] [--json] [--save DOC.FCStd]
+                                [--cone DEG] [--tilt DEG] [--open] [--png OUT.png] [--json]
+                                [--save DOC.FCStd]
+    dscarver setups MESH [the same] [--solver exact|greedy] [--alternatives N] [--alpha A]
+                         [--keep-specks]
 
 Exit status: 0 valid, 1 the mesh fails validation, 2 the input cannot be used at all.
 Errors are one line on stderr, never a traceback.
@@ -192,41 +195,102 @@ def format_accessibility(summary: dict) -> str:
     return "\n".join(lines)
 
 
-def cmd_accessibility(args) -> int:
+def _analysis_document(args):
+    """A new document with the part and a recomputed DSCarver Accessibility object for `args`."""
     import FreeCAD
 
-    from .app import accessibility, progress
+    from .app import accessibility
     from .app.partmesh import mesh_to_feature
 
     mesh = load_input(args.mesh, args.object)
     if args.scale_to is not None:
         mesh = scaled_to(mesh, args.scale_to)
-    document = FreeCAD.newDocument("DSCarverAccessibility")
-    try:
-        part = mesh_to_feature(document, mesh, "Part")
-        values = dict(BallDiameter=args.ball_diameter, FluteLength=args.flute_length or 2.0 * args.ball_diameter,
-                      ShankDiameter=args.shank_diameter or args.ball_diameter, Stickout=args.stickout,
-                      HolderDiameter=args.holder_diameter, HolderLength=args.holder_length,
-                      CellCount=args.cells, DirectionCount=args.directions,
-                      OrientationCount=args.orientations, OrientationSampling=args.sampling.capitalize(),
-                      Seed=args.seed, ConeAngle=args.cone, TiltLimit=args.tilt)
-        obj = accessibility.create(document, part, **values)
-        with progress.reporting(_progress_printer()):
-            document.recompute()
+    document = FreeCAD.newDocument("DSCarver")
+    part = mesh_to_feature(document, mesh, "Part")
+    values = dict(BallDiameter=args.ball_diameter, FluteLength=args.flute_length or 2.0 * args.ball_diameter,
+                  ShankDiameter=args.shank_diameter or args.ball_diameter, Stickout=args.stickout,
+                  HolderDiameter=args.holder_diameter, HolderLength=args.holder_length,
+                  CellCount=args.cells, DirectionCount=args.directions,
+                  OrientationCount=args.orientations, OrientationSampling=args.sampling.capitalize(),
+                  Seed=args.seed, ConeAngle=args.cone, TiltLimit=args.tilt, OpenSurface=args.open)
+    return document, accessibility.create(document, part, **values)
+
+
+def _recompute(document, *objects) -> None:
+    from .app import progress
+
+    with progress.reporting(_progress_printer()):
+        document.recompute()
+    for obj in objects:
         if "Invalid" in obj.State:  # the object's own message, already worded for the user
             raise DSCarverError(obj.getStatusString())
+
+
+def _finish(document, args, picture, summary: dict, text: str) -> int:
+    if args.png:
+        picture(args.png)
+        print(f"wrote {args.png}", file=sys.stderr)
+    if args.save:
+        document.saveAs(os.path.abspath(args.save))
+        print(f"wrote {args.save}", file=sys.stderr)
+    print(json.dumps(summary, indent=2) if args.json else text)
+    return 0
+
+
+def cmd_accessibility(args) -> int:
+    import FreeCAD
+
+    from . import pictures
+
+    document, obj = _analysis_document(args)
+    try:
+        _recompute(document, obj)
         result = obj.Proxy.result(obj)
         summary = result.summary() | {"cutter_text": result.cutter.describe()}
-        if args.png:
-            from .pictures import accessibility_figure
+        return _finish(document, args, lambda path: pictures.accessibility_figure(result, path), summary,
+                       format_accessibility(summary))
+    finally:
+        FreeCAD.closeDocument(document.Name)
 
-            accessibility_figure(result, args.png)
-            print(f"wrote {args.png}", file=sys.stderr)
-        if args.save:
-            document.saveAs(os.path.abspath(args.save))
-            print(f"wrote {args.save}", file=sys.stderr)
-        print(json.dumps(summary, indent=2) if args.json else format_accessibility(summary))
-        return 0
+
+def format_setups(summary: dict) -> str:
+    exact = summary["exact_setups"]
+    lines = [f"{summary['model']}: {summary['setups']} setups, {summary['patches']} patches "
+             f"(greedy cover {summary['greedy_setups']} setups"
+             + (f", exact {exact}{' proven minimal' if summary['proven_minimum'] else ''}" if exact else "") + ")"]
+    for k, setup in enumerate(summary["setup_list"]):
+        up = ", ".join(f"{v:.3f}" for v in setup["up"])
+        lines.append(f"  setup {k}: part's ({up}) up; patches {', '.join(map(str, setup['patches']))}")
+    lines.append("  patch  setup   cells   area mm^2   A deg    C deg   axis (part frame)")
+    for k, p in enumerate(summary["patch_list"]):
+        axis = ", ".join(f"{v:.3f}" for v in p["axis"])
+        lines.append(f"  {k:5d}  {p['setup']:5d}  {p['cells']:6d}  {p['area']:10.1f}  {p['a_deg']:6.1f}  "
+                     f"{p['c_deg']:7.1f}   ({axis})")
+    lines.append(f"  unreachable {summary['inaccessible_area']:.1f} mm^2; unfinished specks "
+                 f"{summary['unassigned_area']:.1f} mm^2")
+    tried = "; ".join(f"{t['patches']} patches" for t in summary["solutions_tried"])
+    lines.append(f"  covers tried: {tried}")
+    lines.append("  time            " + ", ".join(f"{k} {v:.2f} s" for k, v in summary["timings"].items()))
+    return "\n".join(lines)
+
+
+def cmd_setups(args) -> int:
+    import FreeCAD
+
+    from . import pictures
+    from .app import setups
+
+    document, analysis = _analysis_document(args)
+    try:
+        obj = setups.create(document, analysis, Solver=args.solver.capitalize(), Alternatives=args.alternatives,
+                            Alpha=args.alpha, KeepSpecks=args.keep_specks)
+        _recompute(document, analysis, obj)
+        result = obj.Proxy.result(obj)
+        summary = result.summary()
+        summary["timings"] = {"accessibility": sum(analysis.Proxy.result(analysis).timings.values()),
+                              **summary["timings"]}
+        return _finish(document, args, lambda path: pictures.setups_figure(result, path), summary,
+                       format_setups(summary))
     finally:
         FreeCAD.closeDocument(document.Name)
 
@@ -254,31 +318,50 @@ def parser() -> argparse.ArgumentParser:
     model.set_defaults(run=cmd_sample_model)
     access = sub.add_parser("accessibility", help="which cells a ball-end cutter reaches, from which "
                             "orientations (a DSCarver Accessibility object, recomputed headless)")
-    access.add_argument("mesh", help="a closed mesh (.stl, .obj, .off, .ply) or a .FCStd with --object")
-    access.add_argument("--object", help="the part's name or label inside a .FCStd document")
-    access.add_argument("--scale-to", type=float, metavar="MM", help="scale so the longest side is MM mm")
-    access.add_argument("--ball-diameter", type=float, default=4.0, metavar="MM", help="default 4")
-    access.add_argument("--flute-length", type=float, metavar="MM", help="from the tip; default 2 x diameter")
-    access.add_argument("--shank-diameter", type=float, metavar="MM", help="default: the ball's diameter")
-    access.add_argument("--stickout", type=float, default=0.0, metavar="MM",
-                        help="tool length out of the holder (with --holder-diameter)")
-    access.add_argument("--holder-diameter", type=float, default=0.0, metavar="MM", help="default: no holder")
-    access.add_argument("--holder-length", type=float, default=0.0, metavar="MM")
-    access.add_argument("--cells", type=int, default=2000, help="surface cells (default 2000)")
-    access.add_argument("--directions", type=int, default=1000, help="tool directions (default 1000)")
-    access.add_argument("--orientations", type=int, default=1000, help="object orientations (default 1000)")
-    access.add_argument("--sampling", choices=["uniform", "random"], default="uniform",
-                        help="of the orientations (default uniform)")
-    access.add_argument("--seed", type=int, default=0)
-    access.add_argument("--cone", type=float, default=90.0, metavar="DEG",
-                        help="largest tool-to-normal angle (default 90)")
-    access.add_argument("--tilt", type=float, default=90.0, metavar="DEG",
-                        help="largest tool-to-vertical angle of the machine (default 90)")
+    add_accessibility_arguments(access)
     access.add_argument("--png", metavar="OUT.png", help="picture: part by reach, Gaussian-sphere map")
     access.add_argument("--json", action="store_true", help="print the summary as JSON")
     access.add_argument("--save", metavar="DOC.FCStd", help="save the FreeCAD document with its results")
     access.set_defaults(run=cmd_accessibility)
+    setups = sub.add_parser("setups", help="the fewest fixture setups and their machinable patches "
+                            "(DSCarver Accessibility and Setups objects, recomputed headless)")
+    add_accessibility_arguments(setups)
+    setups.add_argument("--solver", choices=["exact", "greedy"], default="exact",
+                        help="exact: proven minimum (HiGHS); greedy: Chvatal (default exact)")
+    setups.add_argument("--alternatives", type=int, default=4, help="further minimum covers tried (default 4)")
+    setups.add_argument("--alpha", type=float, default=100.0, help="curvature weight of setup boundaries")
+    setups.add_argument("--keep-specks", action="store_true",
+                        help="keep small patches no neighbour can take (else reported as unfinished)")
+    setups.add_argument("--png", metavar="OUT.png", help="picture: patches and setups from two sides")
+    setups.add_argument("--json", action="store_true", help="print the summary as JSON")
+    setups.add_argument("--save", metavar="DOC.FCStd", help="save the FreeCAD document with its results")
+    setups.set_defaults(run=cmd_setups)
     return top
+
+
+def add_accessibility_arguments(command) -> None:
+    command.add_argument("mesh", help="a closed mesh (.stl, .obj, .off, .ply) or a .FCStd with --object")
+    command.add_argument("--object", help="the part's name or label inside a .FCStd document")
+    command.add_argument("--scale-to", type=float, metavar="MM", help="scale so the longest side is MM mm")
+    command.add_argument("--ball-diameter", type=float, default=4.0, metavar="MM", help="default 4")
+    command.add_argument("--flute-length", type=float, metavar="MM", help="from the tip; default 2 x diameter")
+    command.add_argument("--shank-diameter", type=float, metavar="MM", help="default: the ball's diameter")
+    command.add_argument("--stickout", type=float, default=0.0, metavar="MM",
+                         help="tool length out of the holder (with --holder-diameter)")
+    command.add_argument("--holder-diameter", type=float, default=0.0, metavar="MM", help="default: no holder")
+    command.add_argument("--holder-length", type=float, default=0.0, metavar="MM")
+    command.add_argument("--cells", type=int, default=2000, help="surface cells (default 2000)")
+    command.add_argument("--directions", type=int, default=1000, help="tool directions (default 1000)")
+    command.add_argument("--orientations", type=int, default=1000, help="object orientations (default 1000)")
+    command.add_argument("--sampling", choices=["uniform", "random"], default="uniform",
+                         help="of the orientations (default uniform)")
+    command.add_argument("--seed", type=int, default=0)
+    command.add_argument("--cone", type=float, default=90.0, metavar="DEG",
+                         help="largest tool-to-normal angle (default 90)")
+    command.add_argument("--tilt", type=float, default=90.0, metavar="DEG",
+                         help="largest tool-to-vertical angle of the machine (default 90)")
+    command.add_argument("--open", action="store_true",
+                         help="the part is an open surface to finish (a relief on its stock)")
 
 
 def main(argv=None) -> int:

@@ -31,3 +31,18 @@ def count_colours(counts, span: tuple[float, float] | None = None) -> np.ndarray
     rgb = colormaps[COUNT_MAP](0.1 + 0.85 * np.clip(scaled, 0.0, 1.0))[:, :3]
     rgb[counts <= 0] = NONE_COLOUR
     return rgb
+
+
+# Patches and setups get distinct colours from a qualitative palette; unassigned cells grey.
+LABEL_MAP = "tab20"
+
+
+def label_colours(labels) -> np.ndarray:
+    """(n, 3) RGB for integer labels (-1: NONE_COLOUR), the same colour for the same label."""
+    labels = np.asarray(labels)
+    palette = np.array(colormaps[LABEL_MAP].colors)[:, :3]
+    # Even entries first: the saturated half of tab20 before its pale twins.
+    palette = np.concatenate([palette[0::2], palette[1::2]])
+    rgb = palette[np.maximum(labels, 0) % len(palette)]
+    rgb[labels < 0] = NONE_COLOUR
+    return rgb

@@ -119,3 +119,29 @@ def accessibility_figure(result, path: str, dpi: int = 110) -> str:
     figure.savefig(path, dpi=dpi)
     plt.close(figure)
     return path
+
+
+def setups_figure(result, path: str, dpi: int = 110) -> str:
+    """The patches from two opposite sides (and the setups below), one colour per patch."""
+    from .colours import label_colours
+
+    cells = result.accessibility.cells
+    V, F = cells.mesh.vertices, cells.mesh.faces
+    by_patch = label_colours(result.cell_patch[cells.face_cell])
+    by_setup = label_colours(result.cell_setup[cells.face_cell])
+    figure, axes = plt.subplots(2, 2, figsize=(10, 10))
+    figure.subplots_adjust(left=0.02, right=0.98, top=0.9, bottom=0.03, hspace=0.12, wspace=0.02)
+    draw_mesh(axes[0, 0], V, F, by_patch, 30.0, 20.0, "patches, front")
+    draw_mesh(axes[0, 1], V, F, by_patch, 210.0, -20.0, "patches, back")
+    draw_mesh(axes[1, 0], V, F, by_setup, 30.0, 20.0, "setups, front")
+    draw_mesh(axes[1, 1], V, F, by_setup, 210.0, -20.0, "setups, back")
+    s = result.summary()
+    exact = f", exact {s['exact_setups']}" + (" (proven)" if s["proven_minimum"] else "") \
+        if s["exact_setups"] is not None else ""
+    figure.suptitle(f"{result.accessibility.mesh.name}: {s['setups']} setups (greedy {s['greedy_setups']}"
+                    f"{exact}), {s['patches']} patches; {result.accessibility.cutter.describe()}\n"
+                    f"unreachable {s['inaccessible_area']:.1f} mm^2, unfinished specks "
+                    f"{s['unassigned_area']:.1f} mm^2 (grey)", fontsize=10)
+    figure.savefig(path, dpi=dpi)
+    plt.close(figure)
+    return path

@@ -72,6 +72,31 @@ def probe():
         accessibility_png = os.environ["DSCARVER_GUI_PROBE_PNG"].replace(".png", "-accessibility.png")
         view.saveImage(accessibility_png, 1000, 600, "White")
         result["accessibility_png"] = accessibility_png
+
+        # Setup decomposition of that analysis, through its command, coloured by patch.
+        FreeCADGui.Selection.clearSelection()
+        result["setups_active_without_selection"] = FreeCADGui.Command.get(
+            "DSCarver_Setups").isActive() if hasattr(FreeCADGui, "Command") else None
+        FreeCADGui.Selection.addSelection(analysis)
+        FreeCADGui.runCommand("DSCarver_Setups")
+        decomposition = [o for o in document.Objects if o.Name.startswith("Setups")][0]
+        result["setups_state"] = list(decomposition.State)
+        result["setups_counts"] = [decomposition.SetupCount, decomposition.PatchCount]
+        result["setups_view_proxy"] = type(decomposition.ViewObject.Proxy).__name__
+        FreeCADGui.Selection.clearSelection()
+        view.viewIsometric()
+        view.fitAll()
+        for _ in range(20):
+            QtGui.QApplication.processEvents()
+        setups_png = os.environ["DSCARVER_GUI_PROBE_PNG"].replace(".png", "-setups.png")
+        view.saveImage(setups_png, 1000, 600, "White")
+        result["setups_png"] = setups_png
+        decomposition.ViewObject.ColorBy = "Setup"
+        for _ in range(5):
+            QtGui.QApplication.processEvents()
+        by_setup_png = os.environ["DSCARVER_GUI_PROBE_PNG"].replace(".png", "-setups-by-setup.png")
+        view.saveImage(by_setup_png, 1000, 600, "White")
+        result["setups_by_setup_png"] = by_setup_png
         FreeCAD.closeDocument(document.Name)
     except Exception:
         result["error"] = traceback.format_exc()

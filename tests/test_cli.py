@@ -125,3 +125,26 @@ def test_accessibility_refuses_an_open_surface_without_traceback(tmp_path):
     assert result.returncode == 2
     assert "not closed" in result.stderr and "What to do" in result.stderr
     assert "Traceback" not in result.stderr
+
+
+def test_setups_of_the_tee_with_picture_and_json(tmp_path):
+    part = tmp_path / "tee.stl"
+    assert run("sample-model", "tee", part).returncode == 0
+    png = tmp_path / "tee-setups.png"
+    result = run("setups", part, "--cells", 500, "--directions", 300, "--orientations", 200,
+                 "--png", png, "--json")
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout)
+    assert summary["setups"] == 2 and summary["exact_setups"] == 2 and summary["proven_minimum"]
+    assert summary["patches"] == len(summary["patch_list"]) >= 2
+    assert all(0.0 <= p["a_deg"] <= 90.0 for p in summary["patch_list"])
+    assert "dscarver: setup cover ..." in result.stderr
+    assert png.stat().st_size > 20_000
+
+
+def test_setups_of_an_open_relief_is_one_setup_one_patch(tmp_path):
+    part = tmp_path / "relief.stl"
+    run("sample-model", "relief", part)
+    result = run("setups", part, "--open", "--cells", 400, "--directions", 300, "--orientations", 100)
+    assert result.returncode == 0, result.stderr
+    assert "1 setups, 1 patches" in result.stdout

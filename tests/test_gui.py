@@ -38,11 +38,20 @@ def test_workbench_loads_in_the_gui(tmp_path):
     assert result["part_hidden"] is True
     accessibility = Path(result["accessibility_png"])
     assert distinct_colours(accessibility) > 50  # a coloured part and sphere map, not flat grey
+    # Setups: greyed out until an analysis is selected, then the part in patch colours.
+    assert result["setups_active_without_selection"] is False
+    assert "Invalid" not in result["setups_state"]
+    assert result["setups_counts"][0] == 2 and result["setups_counts"][1] >= 2
+    assert result["setups_view_proxy"] == "ViewProviderSetups"
+    by_patch, by_setup = Path(result["setups_png"]), Path(result["setups_by_setup_png"])
+    assert distinct_colours(by_patch) > 20
+    assert by_patch.read_bytes() != by_setup.read_bytes()   # ColorBy switches the colours
     keep = os.environ.get("DSCARVER_SCREENSHOT_DIR")   # to refresh the pictures in docs/
     if keep:
         shutil.copy(png, Path(keep) / "workbench-loaded.png")
         shutil.copy(view, Path(keep) / "sample-blob-view.png")
         shutil.copy(accessibility, Path(keep) / "accessibility-view.png")
+        shutil.copy(by_patch, Path(keep) / "setups-view.png")
 
 
 def distinct_colours(png: Path) -> int:

@@ -58,6 +58,9 @@ INPUTS = [
     ("App::PropertyAngle", "TiltLimit", "Machine",
      "Largest angle between the tool axis and the machine's vertical (cutter pointing down)", 90.0),
     ("App::PropertyLength", "Clearance", "Machine", "Closer than this counts as touching", 0.01),
+    ("App::PropertyBool", "OpenSurface", "Part",
+     "The part is an open surface to finish (a relief on its stock): the cutter comes from its "
+     "front side; off, an open mesh is an error", False),
     ("App::PropertyLength", "ReachTolerance", "Machine",
      "Most material the ball may leave on a point that counts as reached (0: a quarter of the "
      "ball radius)", 0.0),
@@ -138,7 +141,8 @@ class AccessibilityFeature:
             orientation_count=obj.OrientationCount, sampling=obj.OrientationSampling.lower(),
             seed=obj.Seed, cone_angle=obj.ConeAngle.Value, tilt_limit=obj.TiltLimit.Value,
             clearance=obj.Clearance.Value,
-            reach_tolerance=obj.ReachTolerance.Value if obj.ReachTolerance.Value > 0 else None)
+            reach_tolerance=obj.ReachTolerance.Value if obj.ReachTolerance.Value > 0 else None,
+            open_surface=obj.OpenSurface)
 
     def execute(self, obj):
         try:

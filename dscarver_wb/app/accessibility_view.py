@@ -17,7 +17,7 @@ from ..environment import resource
 SPHERE_SUBDIVISIONS = 4
 
 
-def _face_set(vertices: np.ndarray, faces: np.ndarray, colours: np.ndarray, per_vertex: bool) -> coin.SoSeparator:
+def face_set(vertices: np.ndarray, faces: np.ndarray, colours: np.ndarray, per_vertex: bool) -> coin.SoSeparator:
     node = coin.SoSeparator()
     hints = coin.SoShapeHints()
     hints.vertexOrdering = coin.SoShapeHints.COUNTERCLOCKWISE
@@ -101,9 +101,9 @@ class ViewProviderAccessibility:
             return
         cells = result.cells
         colours = count_colours(result.reach[cells.face_cell])
-        root.addChild(_face_set(cells.mesh.vertices, cells.mesh.faces, colours, per_vertex=False))
+        root.addChild(face_set(cells.mesh.vertices, cells.mesh.faces, colours, per_vertex=False))
         lo, hi = bounding_box(cells.mesh.vertices)
         radius = 0.3 * longest_side(cells.mesh.vertices)
         centre = np.array([hi[0] + 2.5 * radius, (lo[1] + hi[1]) / 2.0, (lo[2] + hi[2]) / 2.0])
         vertices, faces, sphere_colours = sphere_map_geometry(result, centre, radius)
-        root.addChild(_face_set(vertices, faces, sphere_colours, per_vertex=True))
+        root.addChild(face_set(vertices, faces, sphere_colours, per_vertex=True))

@@ -9,6 +9,15 @@ Pipeline order of the modules:
     remesh      refinement and isotropic remeshing to a target edge length
     curvature   principal curvatures and directions
     cells       blue-noise surface samples and their intrinsic Voronoi cells
+    cutter      the ball-end cutter and its holder as coaxial bodies
+    directions  tool directions and object orientations on the sphere
+    spatial     Embree rays, libigl nearest points and winding numbers
+    accessibility  which cells the cutter reaches, from which orientations
+    setcover    greedy and proven-minimum set covers (HiGHS)
+    graphcut    alpha-expansion over the cell graph (PyMaxflow)
+    heightfield height-field regions with the cutter's girth
+    kinematics  setup frames and A/C positions of a 3+2 machine
+    decomposition  the fewest setups and their machinable patches
     sample_models  built-in freeform parts for demos and offline tests
 
 Nothing here imports FreeCAD.

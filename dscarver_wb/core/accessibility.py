@@ -70,6 +70,8 @@ class AccessibilitySettings:
     clearance: float = 0.01          # mm: closer than this counts as touching
     reach_tolerance: float | None = None  # mm of material the ball may leave on a reached point;
                                           # None: a quarter of the ball radius
+    open_surface: bool = False       # the part is an open surface to finish (e.g. a relief on
+                                     # its stock): the cutter comes from its front side only
 
     def __post_init__(self):
         for name in ("cell_count", "direction_count", "orientation_count"):
@@ -273,15 +275,17 @@ class Accessibility:
                    meta["counts"])
 
 
-def check_part(mesh: TriMesh, cutter: Cutter) -> None:
-    """The part must be a closed, valid solid skin that the cutter is not larger than."""
-    report = validation.validate(mesh, closed=True)
+def check_part(mesh: TriMesh, cutter: Cutter, open_surface: bool = False) -> None:
+    """The part must be a closed, valid solid skin (or, when said so, a valid open surface) that
+    the cutter is not larger than."""
+    report = validation.validate(mesh, closed=not open_surface)
     if "open-boundary" in {issue.code for issue in report.errors}:
         issue = next(i for i in report.errors if i.code == "open-boundary")
         raise MeshError(f"mesh '{mesh.name}': {issue.message}", issue.where,
                         "accessibility needs the whole skin of a solid, or rays pass through the "
                         "holes: close them in a mesh editor (FreeCAD Mesh: 'Fill holes') or repair "
-                        "'weld' if they are unwelded seams", issues=report.errors)
+                        "'weld' if they are unwelded seams; a surface meant to be open (a relief on "
+                        "its stock) must be marked as one (OpenSurface, --open)", issues=report.errors)
     report.raise_if_invalid()
     size = longest_side(mesh.vertices)
     if cutter.diameter >= size:
@@ -314,7 +318,7 @@ def probe_points(cells: SurfaceCells) -> Probes:
 
 
 def rest_ball(surface: NearestPoints, points: np.ndarray, normals: np.ndarray, radius: float,
-              clearance: float, steps: int = 16) -> tuple[np.ndarray, np.ndarray]:
+              clearance: float, closed: bool = True, steps: int = 16) -> tuple[np.ndarray, np.ndarray]:
     """Ball centres resting against the surface over each point, and the material left there.
 
     The ball starts tangent at the point; wherever it cuts into the surface it is pushed off the
@@ -324,10 +328,10 @@ def rest_ball(surface: NearestPoints, points: np.ndarray, normals: np.ndarray, r
     stuck = np.zeros(len(points), dtype=bool)
     active = np.arange(len(points))
     for _ in range(steps):
-        distance, nearest = surface.nearest(centres[active])
+        distance, nearest, _ = surface.nearest(centres[active])
         cutting = distance < radius - 1e-9 * radius
         active, distance, nearest = active[cutting], distance[cutting], nearest[cutting]
-        inside = surface.inside(centres[active])
+        inside = surface.inside(centres[active], closed)
         stuck[active[inside]] = True
         active, distance, nearest = active[~inside], distance[~inside], nearest[~inside]
         if not len(active):
@@ -335,11 +339,32 @@ def rest_ball(surface: NearestPoints, points: np.ndarray, normals: np.ndarray, r
         away = (centres[active] - nearest) / np.maximum(distance, 1e-12)[:, None]
         centres[active] = nearest + radius * away
     if len(active):  # still cutting after all steps: judge by how deep
-        distance, _ = surface.nearest(centres[active])
+        distance, _, _ = surface.nearest(centres[active])
         stuck[active[distance < radius - clearance]] = True
     residual = np.linalg.norm(centres - points, axis=1) - radius
     residual[stuck] = np.inf
     return centres, np.maximum(residual, 0.0)
+
+
+def faces_within_cone(cells: SurfaceCells, directions: np.ndarray, cosine: float,
+                      budget: int = 1 << 22) -> np.ndarray:
+    """(N, D) bool: every face of the cell has n.d > cosine (min over faces, in chunks)."""
+    V, F = cells.mesh.vertices, cells.mesh.faces
+    normals = face_normals(V, F).astype(np.float32)
+    order = np.argsort(cells.face_cell, kind="stable")
+    starts = np.searchsorted(cells.face_cell[order], np.arange(cells.count + 1))
+    dirs = directions.T.astype(np.float32)
+    result = np.zeros((cells.count, len(directions)), dtype=bool)
+    per_chunk = max(1, budget // max(len(directions), 1))
+    first = 0
+    while first < cells.count:
+        last = int(np.searchsorted(starts, starts[first] + per_chunk, side="right")) - 1
+        last = min(max(last, first + 1), cells.count)
+        faces = order[starts[first]:starts[last]]
+        lowest = np.minimum.reduceat(normals[faces] @ dirs, starts[first:last] - starts[first], axis=0)
+        result[first:last] = lowest > cosine
+        first = last
+    return result
 
 
 class CutterProbe:
@@ -435,7 +460,7 @@ def analyse(mesh: TriMesh, cutter: Cutter, settings: AccessibilitySettings = Acc
         clock = now
 
     report("checking the part", 0.0)
-    check_part(mesh, cutter)
+    check_part(mesh, cutter, settings.open_surface)
     lap("check")
     report("cells", 0.0)
     if cells is None:
@@ -443,7 +468,8 @@ def analyse(mesh: TriMesh, cutter: Cutter, settings: AccessibilitySettings = Acc
     lap("cells")
     probes = probe_points(cells)
     R = cutter.ball_radius
-    centres, residual = rest_ball(NearestPoints(mesh), probes.points, probes.normals, R, settings.clearance)
+    centres, residual = rest_ball(NearestPoints(mesh), probes.points, probes.normals, R,
+                                  settings.clearance, closed=not settings.open_surface)
     fits = residual <= settings.tolerance_for(cutter)
     counts["probes"] = len(probes.points)
     lap("ball fit")
@@ -476,7 +502,9 @@ def analyse(mesh: TriMesh, cutter: Cutter, settings: AccessibilitySettings = Acc
 
     report("cells x orientations", 0.0)
     blocked = probes.incidence[:, n:] @ (~corner_free).astype(np.int32)
-    cell_directions = site_free & (blocked == 0)
+    # Probes test collisions; the cone is cheap to test on every face, so a cell straddling a
+    # sharp edge cannot have faces that turn away from the tool between its probes.
+    cell_directions = site_free & (blocked == 0) & faces_within_cone(cells, directions, cone)
     cell_fits = (probes.incidence @ (~fits).astype(np.int32)) == 0
     cell_residual = np.zeros(n)
     incidence = probes.incidence.tocoo()

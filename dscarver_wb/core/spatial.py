@@ -11,7 +11,7 @@ import numpy as np
 from embreex import rtcore_scene
 from embreex.mesh_construction import TriangleMesh
 
-from .mesh import TriMesh
+from .mesh import TriMesh, face_normals
 
 # Rays per call into Embree: large enough to amortise the call, small enough to bound memory.
 CHUNK = 1 << 18
@@ -63,18 +63,25 @@ class NearestPoints:
         self._tree = igl.AABB_f64_3()
         self._tree.init(mesh.vertices, self._faces)
 
-    def nearest(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(distance, closest point) for each point."""
+    def nearest(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(distance, closest point, face of the closest point) for each point."""
         points = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
         if not len(points):
-            return np.zeros(0), np.zeros((0, 3))
-        squared, _, closest = self._tree.squared_distance(self.mesh.vertices, self._faces, points,
-                                                          return_index=True, return_closest_point=True)
-        return np.sqrt(np.asarray(squared).ravel()), np.asarray(closest).reshape(-1, 3)
+            return np.zeros(0), np.zeros((0, 3)), np.zeros(0, dtype=np.int64)
+        squared, face, closest = self._tree.squared_distance(self.mesh.vertices, self._faces, points,
+                                                             return_index=True, return_closest_point=True)
+        return (np.sqrt(np.asarray(squared).ravel()), np.asarray(closest).reshape(-1, 3),
+                np.asarray(face).ravel().astype(np.int64))
 
-    def inside(self, points: np.ndarray) -> np.ndarray:
-        """Whether each point lies inside the closed surface (winding number above one half)."""
+    def inside(self, points: np.ndarray, closed: bool = True) -> np.ndarray:
+        """Whether each point lies inside the part: for a closed surface by the winding number;
+        for an open one (a surface to finish, the stock behind it) by lying behind the face
+        nearest to it."""
         points = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
         if not len(points):
             return np.zeros(0, dtype=bool)
-        return igl.fast_winding_number_for_meshes(self.mesh.vertices, self.mesh.faces, points) > 0.5
+        if closed:
+            return igl.fast_winding_number_for_meshes(self.mesh.vertices, self.mesh.faces, points) > 0.5
+        _, nearest, face = self.nearest(points)
+        normals = face_normals(self.mesh.vertices, self.mesh.faces[face])
+        return np.einsum("ij,ij->i", points - nearest, normals) < 0

@@ -1,0 +1,66 @@
+"""Setup decomposition on every shared mesh at the standard setting, as the paper's Table 1.
+
+    .venv/bin/python bench/decomposition.py [MESH_DIR] [--png DIR]
+
+60 mm parts, a 4 mm ball (flutes 8 mm, shank 4 mm), the accessibility defaults (2000 cells, 1000
+directions, 1000 orientations, cone and tilt 90 degrees) and the decomposition defaults (exact
+cover with 4 alternatives, alpha 100). t_A is the accessibility analysis, t_P the whole
+decomposition phase (t_A included, as in the paper). The paper's C++ ran on a 4.2 GHz i7-7700; the
+target is half its time on this machine. With --png, one picture per mesh (patches, setups).
+"""
+
+import argparse
+import time
+from pathlib import Path
+
+from dscarver_wb.core import meshio
+from dscarver_wb.core.accessibility import AccessibilitySettings, analyse
+from dscarver_wb.core.cutter import Cutter
+from dscarver_wb.core.decomposition import DecompositionSettings, decompose
+from dscarver_wb.core.mesh import scaled_to
+
+# model: (#A, #P, t_A, t_P) from the paper's Table 1
+PAPER = {"rabbit": (2, 4, 14.2, 17.5), "squirrel": (2, 5, 17.5, 21.0), "bunny": (2, 5, 18.3, 21.1),
+         "kitten": (2, 5, 24.2, 28.4), "maxplanck": (2, 4, 27.1, 30.5), "fertility": (2, 11, 48.9, 57.2)}
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("meshes", nargs="?", default=Path(__file__).resolve().parents[2] / "shared" / "meshes")
+    parser.add_argument("--png", metavar="DIR")
+    args = parser.parse_args()
+    cutter, settings = Cutter.ball_end(4.0), AccessibilitySettings()
+    print(f"cutter: {cutter.describe()}; {settings.cell_count} cells, {settings.direction_count} directions, "
+          f"{settings.orientation_count} orientations; exact cover, 4 alternatives, alpha 100")
+    header = (f"{'mesh':10s} {'#A':>3s} {'#P':>3s} {'greedy':>6s} {'exact':>7s} {'t_A':>6s} {'t_P':>6s} | "
+              f"{'paper':>7s} {'t_A':>5s} {'t_P':>5s} {'target':>6s} | {'cover s':>7s} {'patch s':>7s} "
+              f"{'unreach':>7s} {'specks':>7s}")
+    print(header)
+    print("-" * len(header))
+    for path in sorted(p for p in Path(args.meshes).iterdir() if p.suffix in (".obj", ".off", ".stl", ".ply")):
+        mesh = scaled_to(meshio.read_mesh(path), 60.0)
+        start = time.perf_counter()
+        accessibility = analyse(mesh, cutter, settings)
+        t_a = time.perf_counter() - start
+        result = decompose(accessibility, DecompositionSettings())
+        t_p = time.perf_counter() - start
+        s = result.summary()
+        exact = f"{s['exact_setups']}{'*' if s['proven_minimum'] else ''}"
+        paper = PAPER.get(path.stem)
+        reference = (f"{paper[0]:>3d}/{paper[1]:<3d} {paper[2]:5.1f} {paper[3]:5.1f} {paper[3] / 2:6.2f}"
+                     if paper else f"{'-':>7s} {'-':>5s} {'-':>5s} {'-':>6s}")
+        area = accessibility.total_area
+        print(f"{path.stem:10s} {s['setups']:3d} {s['patches']:3d} {s['greedy_setups']:6d} {exact:>7s} "
+              f"{t_a:6.2f} {t_p:6.2f} | {reference} | {result.timings['cover']:7.2f} "
+              f"{result.timings['patches']:7.2f} {100 * accessibility.inaccessible_area / area:6.2f}% "
+              f"{100 * s['unassigned_area'] / area:6.2f}%", flush=True)
+        if args.png:
+            from dscarver_wb.pictures import setups_figure
+
+            Path(args.png).mkdir(parents=True, exist_ok=True)
+            setups_figure(result, str(Path(args.png) / f"setups-{path.stem}.png"), dpi=80)
+    print("exact: * = proven minimal by HiGHS")
+
+
+if __name__ == "__main__":
+    main()
