@@ -59,7 +59,7 @@ def main():
 
             Path(args.png).mkdir(parents=True, exist_ok=True)
             setups_figure(result, str(Path(args.png) / f"setups-{path.stem}.png"), dpi=80)
-    print("exact: * = proven minimal by HiGHS")
+    print("exact: * = proven minimal (by exhaustion when one or two setups do, else by HiGHS)")
 
 
 if __name__ == "__main__":

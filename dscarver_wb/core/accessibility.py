@@ -347,12 +347,16 @@ def rest_ball(surface: NearestPoints, points: np.ndarray, normals: np.ndarray, r
 
 
 def faces_within_cone(cells: SurfaceCells, directions: np.ndarray, cosine: float,
-                      budget: int = 1 << 22) -> np.ndarray:
-    """(N, D) bool: every face of the cell has n.d > cosine (min over faces, in chunks)."""
-    V, F = cells.mesh.vertices, cells.mesh.faces
-    normals = face_normals(V, F).astype(np.float32)
-    order = np.argsort(cells.face_cell, kind="stable")
-    starts = np.searchsorted(cells.face_cell[order], np.arange(cells.count + 1))
+                      budget: int = 1 << 23) -> np.ndarray:
+    """(N, D) bool: every face of the cell has n.d > cosine. Faces refined from one face of the
+    part share its normal, so each (cell, part face) pair is tested once."""
+    parents = np.asarray(cells.parent_face, dtype=np.int64)
+    key = np.unique(cells.face_cell.astype(np.int64) * (parents.max() + 1) + parents)
+    cell, parent = key // (parents.max() + 1), key % (parents.max() + 1)
+    first_child = np.full(parents.max() + 1, -1)
+    first_child[parents[::-1]] = np.arange(len(parents))[::-1]
+    normals = face_normals(cells.mesh.vertices, cells.mesh.faces[first_child[parent]]).astype(np.float32)
+    starts = np.searchsorted(cell, np.arange(cells.count + 1))
     dirs = directions.T.astype(np.float32)
     result = np.zeros((cells.count, len(directions)), dtype=bool)
     per_chunk = max(1, budget // max(len(directions), 1))
@@ -360,8 +364,8 @@ def faces_within_cone(cells: SurfaceCells, directions: np.ndarray, cosine: float
     while first < cells.count:
         last = int(np.searchsorted(starts, starts[first] + per_chunk, side="right")) - 1
         last = min(max(last, first + 1), cells.count)
-        faces = order[starts[first]:starts[last]]
-        lowest = np.minimum.reduceat(normals[faces] @ dirs, starts[first:last] - starts[first], axis=0)
+        rows = slice(starts[first], starts[last])
+        lowest = np.minimum.reduceat(normals[rows] @ dirs, starts[first:last] - starts[first], axis=0)
         result[first:last] = lowest > cosine
         first = last
     return result

@@ -57,7 +57,8 @@ def greedy_cover(matrix, weights=None) -> list:
     uncovered = np.ones(len(A), dtype=bool)
     chosen = []
     while uncovered.any():
-        gain = (w * uncovered) @ A
+        # The count term keeps rows of zero weight (slivers) from stalling the loop.
+        gain = (w * uncovered) @ A + 1e-9 * max(float(w.max()), 1.0) * (uncovered @ A)
         best = int(np.argmax(gain))
         chosen.append(best)
         uncovered &= ~A[:, best]
