@@ -19,8 +19,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import os
-import tempfile
 
 import FreeCAD
 
@@ -29,6 +27,7 @@ from ..core.cutter import Cutter
 from ..core.directions import SAMPLINGS
 from ..core.errors import DSCarverError, InputError
 from . import progress
+from .feature import Stateless, add_properties, has_result, write_result
 from .partmesh import mesh_from_object
 from .toolbits import cutter_from_tool_controller
 
@@ -65,7 +64,6 @@ INPUTS = [
      "Most material the ball may leave on a point that counts as reached (0: a quarter of the "
      "ball radius)", 0.0),
 ]
-OUTPUT = 8 | 1  # Prop_Output | Prop_ReadOnly: results never trigger a recompute, users cannot edit
 RESULTS = [
     ("App::PropertyFileIncluded", "ResultFile", "The whole result, kept in the document (.npz)"),
     ("App::PropertyInteger", "Cells", "Number of cells analysed"),
@@ -82,36 +80,13 @@ SAMPLING_NAMES = [s.capitalize() for s in SAMPLINGS]
 
 
 def _add_properties(obj) -> None:
-    for kind, name, group, tip, default in INPUTS:
-        if name not in obj.PropertiesList:
-            obj.addProperty(kind, name, group, tip)
-            if kind == "App::PropertyEnumeration":
-                setattr(obj, name, SAMPLING_NAMES)
-            elif default is not None:
-                setattr(obj, name, default)
-    for kind, name, tip in RESULTS:
-        if name not in obj.PropertiesList:
-            obj.addProperty(kind, name, "Results", tip, OUTPUT)
-    obj.setEditorMode("ResultFile", 2)  # hidden: Python reads it through Proxy.result(obj)
+    add_properties(obj, INPUTS, RESULTS, SAMPLING_NAMES)
 
 
-class AccessibilityFeature:
+class AccessibilityFeature(Stateless):
     def __init__(self, obj):
         _add_properties(obj)
         obj.Proxy = self
-
-    # FreeCAD saves proxies by module and class name only; there is no state of our own.
-    def __getstate__(self):
-        return None
-
-    def __setstate__(self, state):
-        return None
-
-    def dumps(self):
-        return None
-
-    def loads(self, state):
-        return None
 
     def onDocumentRestored(self, obj):
         _add_properties(obj)  # documents of older versions gain new properties
@@ -163,7 +138,7 @@ class AccessibilityFeature:
         cached = getattr(self, "_result", None)
         if cached is not None and cached[0] == obj.ResultFile:
             return cached[1]
-        if not obj.ResultFile or not os.path.isfile(obj.ResultFile) or not os.path.getsize(obj.ResultFile):
+        if not has_result(obj):
             raise InputError("the accessibility analysis has no results", obj.Label,
                              "recompute it (and fix any error it reports)")
         result = Accessibility.load(obj.ResultFile)
@@ -171,13 +146,7 @@ class AccessibilityFeature:
         return result
 
     def _store(self, obj, result: Accessibility) -> None:
-        handle, path = tempfile.mkstemp(prefix="accessibility-", suffix=".npz")
-        try:
-            with os.fdopen(handle, "wb") as out:
-                out.write(result.to_bytes())
-            obj.ResultFile = path  # FreeCAD copies the file into the document
-        finally:
-            os.remove(path)
+        write_result(obj, result.to_bytes())
         obj.Cells = result.cell_count
         obj.SurfaceArea = result.total_area
         obj.AccessibleArea = result.accessible_area
@@ -191,13 +160,7 @@ class AccessibilityFeature:
 
     def _clear(self, obj) -> None:
         self._result = None
-        # A file property cannot be emptied: an empty file stands for "no result".
-        handle, path = tempfile.mkstemp(prefix="accessibility-none-", suffix=".npz")
-        os.close(handle)
-        try:
-            obj.ResultFile = path
-        finally:
-            os.remove(path)
+        write_result(obj, b"")
         obj.Cells = 0
         for name in ("SurfaceArea", "AccessibleArea", "InaccessibleArea"):
             setattr(obj, name, 0.0)

@@ -13,6 +13,7 @@ from ..core.errors import DSCarverError
 from ..core.mesh import bounding_box, longest_side
 from ..core.sample_models import icosphere
 from ..environment import resource
+from .feature import Stateless
 
 SPHERE_SUBDIVISIONS = 4
 
@@ -46,7 +47,7 @@ def sphere_map_geometry(result, centre: np.ndarray, radius: float):
     return centre + radius * sphere.vertices, sphere.faces, colours
 
 
-class ViewProviderAccessibility:
+class ViewProviderAccessibility(Stateless):
     def __init__(self, vobj):
         vobj.Proxy = self
 
@@ -75,18 +76,6 @@ class ViewProviderAccessibility:
     def claimChildren(self):
         part = getattr(self.Object, "Part", None)
         return [part] if part is not None else []
-
-    def __getstate__(self):
-        return None
-
-    def __setstate__(self, state):
-        return None
-
-    def dumps(self):
-        return None
-
-    def loads(self, state):
-        return None
 
     def _rebuild(self, obj):
         root = getattr(self, "root", None)

@@ -14,14 +14,13 @@ inside the document. From Python or a macro:
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 
 import FreeCAD
 
 from ..core.decomposition import SOLVERS, Decomposition, DecompositionSettings, decompose
 from ..core.errors import DSCarverError, InputError
 from . import progress
+from .feature import Stateless, add_properties, has_result, write_result
 
 TYPE_NAME = "DSCarver Setups"
 INPUTS = [
@@ -40,7 +39,6 @@ INPUTS = [
      "Keep small patches no neighbour can take as patches of their own (else they are reported "
      "as left unfinished)", False),
 ]
-OUTPUT = 8 | 1
 RESULTS = [
     ("App::PropertyFileIncluded", "ResultFile", "The whole result, kept in the document (.npz)"),
     ("App::PropertyInteger", "SetupCount", "Number of fixture setups"),
@@ -62,17 +60,7 @@ SOLVER_NAMES = [s.capitalize() for s in SOLVERS]
 
 
 def _add_properties(obj) -> None:
-    for kind, name, group, tip, default in INPUTS:
-        if name not in obj.PropertiesList:
-            obj.addProperty(kind, name, group, tip)
-            if kind == "App::PropertyEnumeration":
-                setattr(obj, name, SOLVER_NAMES)
-            elif default is not None:
-                setattr(obj, name, default)
-    for kind, name, tip in RESULTS:
-        if name not in obj.PropertiesList:
-            obj.addProperty(kind, name, "Results", tip, OUTPUT)
-    obj.setEditorMode("ResultFile", 2)
+    add_properties(obj, INPUTS, RESULTS, SOLVER_NAMES)
 
 
 def placement(rotation, translation):
@@ -82,22 +70,10 @@ def placement(rotation, translation):
     return FreeCAD.Placement(m)
 
 
-class SetupsFeature:
+class SetupsFeature(Stateless):
     def __init__(self, obj):
         _add_properties(obj)
         obj.Proxy = self
-
-    def __getstate__(self):
-        return None
-
-    def __setstate__(self, state):
-        return None
-
-    def dumps(self):
-        return None
-
-    def loads(self, state):
-        return None
 
     def onDocumentRestored(self, obj):
         _add_properties(obj)
@@ -132,24 +108,15 @@ class SetupsFeature:
         key = (obj.ResultFile, obj.Accessibility.ResultFile if obj.Accessibility else None)
         if cached is not None and cached[0] == key:
             return cached[1]
-        if not obj.ResultFile or not os.path.isfile(obj.ResultFile) or not os.path.getsize(obj.ResultFile):
+        if not has_result(obj):
             raise InputError("the setup decomposition has no results", obj.Label,
                              "recompute it (and fix any error it reports)")
         result = Decomposition.load(obj.ResultFile, self._accessibility(obj))
         self._result = (key, result)
         return result
 
-    def _write(self, obj, data: bytes) -> None:
-        handle, path = tempfile.mkstemp(prefix="setups-", suffix=".npz")
-        try:
-            with os.fdopen(handle, "wb") as out:
-                out.write(data)
-            obj.ResultFile = path  # FreeCAD copies the file into the document
-        finally:
-            os.remove(path)
-
     def _store(self, obj, result: Decomposition) -> None:
-        self._write(obj, result.to_bytes())
+        write_result(obj, result.to_bytes())
         summary = result.summary()
         obj.SetupCount = len(result.setups)
         obj.PatchCount = len(result.patches)
@@ -169,7 +136,7 @@ class SetupsFeature:
 
     def _clear(self, obj) -> None:
         self._result = None
-        self._write(obj, b"")  # a file property cannot be emptied: an empty file is "no result"
+        write_result(obj, b"")
         for name in ("SetupCount", "PatchCount", "GreedySetups", "ExactSetups"):
             setattr(obj, name, 0)
         obj.ProvenMinimum = False

@@ -10,6 +10,7 @@ from ..colours import label_colours
 from ..core.errors import DSCarverError
 from ..core.mesh import longest_side
 from ..environment import resource
+from .feature import Stateless
 from .accessibility_view import face_set
 
 COLOUR_MODES = ["Patch", "Setup"]
@@ -33,7 +34,7 @@ def axis_lines(starts: np.ndarray, ends: np.ndarray, colours: np.ndarray) -> coi
     return node
 
 
-class ViewProviderSetups:
+class ViewProviderSetups(Stateless):
     def __init__(self, vobj):
         vobj.addProperty("App::PropertyEnumeration", "ColorBy", "Display", "Colour the part by patch or by setup")
         vobj.ColorBy = COLOUR_MODES
@@ -68,18 +69,6 @@ class ViewProviderSetups:
     def claimChildren(self):
         source = getattr(self.Object, "Accessibility", None)
         return [source] if source is not None else []
-
-    def __getstate__(self):
-        return None
-
-    def __setstate__(self, state):
-        return None
-
-    def dumps(self):
-        return None
-
-    def loads(self, state):
-        return None
 
     def _rebuild(self, obj, colour_by):
         root = getattr(self, "root", None)
