@@ -58,6 +58,9 @@ demo: setup
 	@mkdir -p $(DEMO_OUT)
 	$(VENV)/bin/dscarver sample-model blob $(DEMO_OUT)/blob.stl
 	$(VENV)/bin/dscarver inspect $(DEMO_OUT)/blob.stl
+	$(VENV)/bin/dscarver accessibility $(DEMO_OUT)/blob.stl --png $(DEMO_OUT)/blob-accessibility.png
+	$(VENV)/bin/dscarver setups $(DEMO_OUT)/blob.stl --png $(DEMO_OUT)/blob-setups.png \
+	    --save $(DEMO_OUT)/blob-setups.FCStd
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

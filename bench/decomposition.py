@@ -4,7 +4,7 @@
 
 60 mm parts, a 4 mm ball (flutes 8 mm, shank 4 mm), the accessibility defaults (2000 cells, 1000
 directions, 1000 orientations, cone and tilt 90 degrees) and the decomposition defaults (exact
-cover with 4 alternatives, alpha 100). t_A is the accessibility analysis, t_P the whole
+cover with 6 alternatives, alpha 100). t_A is the accessibility analysis, t_P the whole
 decomposition phase (t_A included, as in the paper). The paper's C++ ran on a 4.2 GHz i7-7700; the
 target is half its time on this machine. With --png, one picture per mesh (patches, setups).
 """
@@ -31,7 +31,7 @@ def main():
     args = parser.parse_args()
     cutter, settings = Cutter.ball_end(4.0), AccessibilitySettings()
     print(f"cutter: {cutter.describe()}; {settings.cell_count} cells, {settings.direction_count} directions, "
-          f"{settings.orientation_count} orientations; exact cover, 4 alternatives, alpha 100")
+          f"{settings.orientation_count} orientations; exact cover, 6 alternatives, alpha 100")
     header = (f"{'mesh':10s} {'#A':>3s} {'#P':>3s} {'greedy':>6s} {'exact':>7s} {'t_A':>6s} {'t_P':>6s} | "
               f"{'paper':>7s} {'t_A':>5s} {'t_P':>5s} {'target':>6s} | {'cover s':>7s} {'patch s':>7s} "
               f"{'unreach':>7s} {'specks':>7s}")

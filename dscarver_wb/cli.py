@@ -231,7 +231,10 @@ def _finish(document, args, picture, summary: dict, text: str) -> int:
         picture(args.png)
         print(f"wrote {args.png}", file=sys.stderr)
     if args.save:
-        document.saveAs(os.path.abspath(args.save))
+        target = os.path.abspath(args.save)
+        if os.path.exists(target):
+            os.remove(target)  # replaced, as asked: no FreeCAD backup copy (.FCStd1) beside it
+        document.saveAs(target)
         print(f"wrote {args.save}", file=sys.stderr)
     print(json.dumps(summary, indent=2) if args.json else text)
     return 0
@@ -255,8 +258,11 @@ def cmd_accessibility(args) -> int:
 
 def format_setups(summary: dict) -> str:
     exact = summary["exact_setups"]
-    lines = [f"{summary['model']}: {summary['setups']} setups, {summary['patches']} patches "
-             f"(greedy cover {summary['greedy_setups']} setups"
+    def count(n, noun):
+        return f"{n} {noun}" + ("" if n == 1 else "es" if noun.endswith("h") else "s")
+
+    lines = [f"{summary['model']}: {count(summary['setups'], 'setup')}, {count(summary['patches'], 'patch')} "
+             f"(greedy cover {count(summary['greedy_setups'], 'setup')}"
              + (f", exact {exact}{' proven minimal' if summary['proven_minimum'] else ''}" if exact else "") + ")"]
     for k, setup in enumerate(summary["setup_list"]):
         up = ", ".join(f"{v:.3f}" for v in setup["up"])
@@ -328,7 +334,7 @@ def parser() -> argparse.ArgumentParser:
     add_accessibility_arguments(setups)
     setups.add_argument("--solver", choices=["exact", "greedy"], default="exact",
                         help="exact: proven minimum (HiGHS); greedy: Chvatal (default exact)")
-    setups.add_argument("--alternatives", type=int, default=4, help="further minimum covers tried (default 4)")
+    setups.add_argument("--alternatives", type=int, default=6, help="further minimum covers tried (default 6)")
     setups.add_argument("--alpha", type=float, default=100.0, help="curvature weight of setup boundaries")
     setups.add_argument("--keep-specks", action="store_true",
                         help="keep small patches no neighbour can take (else reported as unfinished)")

@@ -147,4 +147,4 @@ def test_setups_of_an_open_relief_is_one_setup_one_patch(tmp_path):
     run("sample-model", "relief", part)
     result = run("setups", part, "--open", "--cells", 400, "--directions", 300, "--orientations", 100)
     assert result.returncode == 0, result.stderr
-    assert "1 setups, 1 patches" in result.stdout
+    assert "1 setup, 1 patch " in result.stdout

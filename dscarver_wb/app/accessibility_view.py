@@ -47,39 +47,45 @@ def sphere_map_geometry(result, centre: np.ndarray, radius: float):
     return centre + radius * sphere.vertices, sphere.faces, colours
 
 
-class ViewProviderAccessibility(Stateless):
+class ResultView(Stateless):
+    """What the DSCarver views share: one display mode drawn from the object's result, rebuilt
+    when its ResultFile changes; the input object (`INPUT`) shown as a child in the tree.
+    Subclasses name MODE, ICON, INPUT and draw the result in `draw(root, result)`."""
+
+    MODE, ICON, INPUT = "Result", "dscarver.svg", None
+
     def __init__(self, vobj):
         vobj.Proxy = self
 
     def attach(self, vobj):
         self.Object = vobj.Object
         self.root = coin.SoSeparator()
-        vobj.addDisplayMode(self.root, "Reach")
-        self._rebuild(vobj.Object)
+        vobj.addDisplayMode(self.root, self.MODE)
+        self.rebuild()
 
     def getDisplayModes(self, vobj):
-        return ["Reach"]
+        return [self.MODE]
 
     def getDefaultDisplayMode(self):
-        return "Reach"
+        return self.MODE
 
     def setDisplayMode(self, mode):
         return mode
 
     def updateData(self, obj, prop):
         if prop == "ResultFile":
-            self._rebuild(obj)
+            self.rebuild()
 
     def getIcon(self):
-        return resource("icons", "accessibility.svg")
+        return resource("icons", self.ICON)
 
     def claimChildren(self):
-        part = getattr(self.Object, "Part", None)
-        return [part] if part is not None else []
+        source = getattr(self.Object, self.INPUT, None) if self.INPUT else None
+        return [source] if source is not None else []
 
-    def _rebuild(self, obj):
-        root = getattr(self, "root", None)
-        if root is None:
+    def rebuild(self):
+        root, obj = getattr(self, "root", None), getattr(self, "Object", None)
+        if root is None or obj is None:
             return
         root.removeAllChildren()
         if not getattr(obj, "ResultFile", ""):
@@ -88,6 +94,16 @@ class ViewProviderAccessibility(Stateless):
             result = obj.Proxy.result(obj)
         except DSCarverError:
             return
+        self.draw(root, result)
+
+    def draw(self, root, result):
+        raise NotImplementedError
+
+
+class ViewProviderAccessibility(ResultView):
+    MODE, ICON, INPUT = "Reach", "accessibility.svg", "Part"
+
+    def draw(self, root, result):
         cells = result.cells
         colours = count_colours(result.reach[cells.face_cell])
         root.addChild(face_set(cells.mesh.vertices, cells.mesh.faces, colours, per_vertex=False))

@@ -28,7 +28,7 @@ INPUTS = [
     ("App::PropertyEnumeration", "Solver", "Setups",
      "Exact: the fewest setups, proven by an integer program (HiGHS); Greedy: Chvatal's greedy", None),
     ("App::PropertyInteger", "Alternatives", "Setups",
-     "Further minimum setup choices tried; the one giving the fewest patches is kept", 4),
+     "Further minimum setup choices tried; the one giving the fewest patches is kept", 6),
     ("App::PropertyFloat", "Alpha", "Patches",
      "Weight of low curvature along boundaries between setups (the paper: 100)", 100.0),
     ("App::PropertyFloat", "Smoothness", "Patches", "Weight of short boundaries between patches", 0.2),

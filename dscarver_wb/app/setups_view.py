@@ -7,11 +7,8 @@ import numpy as np
 from pivy import coin
 
 from ..colours import label_colours
-from ..core.errors import DSCarverError
 from ..core.mesh import longest_side
-from ..environment import resource
-from .feature import Stateless
-from .accessibility_view import face_set
+from .accessibility_view import ResultView, face_set
 
 COLOUR_MODES = ["Patch", "Setup"]
 
@@ -34,53 +31,20 @@ def axis_lines(starts: np.ndarray, ends: np.ndarray, colours: np.ndarray) -> coi
     return node
 
 
-class ViewProviderSetups(Stateless):
+class ViewProviderSetups(ResultView):
+    MODE, ICON, INPUT = "Patches", "setups.svg", "Accessibility"
+
     def __init__(self, vobj):
         vobj.addProperty("App::PropertyEnumeration", "ColorBy", "Display", "Colour the part by patch or by setup")
         vobj.ColorBy = COLOUR_MODES
-        vobj.Proxy = self
-
-    def attach(self, vobj):
-        self.Object = vobj.Object
-        self.root = coin.SoSeparator()
-        vobj.addDisplayMode(self.root, "Patches")
-        self._rebuild(vobj.Object, getattr(vobj, "ColorBy", "Patch"))
-
-    def getDisplayModes(self, vobj):
-        return ["Patches"]
-
-    def getDefaultDisplayMode(self):
-        return "Patches"
-
-    def setDisplayMode(self, mode):
-        return mode
-
-    def updateData(self, obj, prop):
-        if prop == "ResultFile":
-            self._rebuild(obj, getattr(obj.ViewObject, "ColorBy", "Patch"))
+        super().__init__(vobj)
 
     def onChanged(self, vobj, prop):
         if prop == "ColorBy":
-            self._rebuild(vobj.Object, vobj.ColorBy)
+            self.rebuild()
 
-    def getIcon(self):
-        return resource("icons", "setups.svg")
-
-    def claimChildren(self):
-        source = getattr(self.Object, "Accessibility", None)
-        return [source] if source is not None else []
-
-    def _rebuild(self, obj, colour_by):
-        root = getattr(self, "root", None)
-        if root is None:
-            return
-        root.removeAllChildren()
-        if not getattr(obj, "ResultFile", ""):
-            return
-        try:
-            result = obj.Proxy.result(obj)
-        except DSCarverError:
-            return
+    def draw(self, root, result):
+        colour_by = getattr(self.Object.ViewObject, "ColorBy", "Patch")
         cells = result.accessibility.cells
         labels = result.cell_patch if colour_by == "Patch" else result.cell_setup
         root.addChild(face_set(cells.mesh.vertices, cells.mesh.faces,

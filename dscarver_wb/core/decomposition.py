@@ -17,8 +17,10 @@ The paper's section 4, on the cells of an accessibility result:
    cells join a neighbouring patch (of any setup) whose axis suits them, or are reported.
 5. Boundaries are smoothed (a cell whose boundary lies mostly along another patch moves there when
    that patch's axis and setup suit it), patches are kept connected.
-6. The cover with the fewest patches wins; ties go to the shorter, flatter boundary
-   (sum of length * (1 + |curvature| * spacing)).
+6. The cover with the fewest patches wins; ties go to the smaller area-weighted tool tilt (in 5
+   degree steps: what a machinist feels), then to the shorter, flatter boundary (sum of length *
+   (1 + |curvature| * spacing)). Alternative covers are tried with much overlap and from
+   opposite sides.
 Output: setups (orientation, frame), each with connected patches (cells, faces, tool axis as a
 vector and as A/C angles); every reachable cell is in exactly one patch or reported.
 """
@@ -49,7 +51,7 @@ UNASSIGNED_REASON = "no patch can take it: smaller than a patch and no neighbour
 @dataclass(frozen=True)
 class DecompositionSettings:
     solver: str = "exact"           # "exact" (HiGHS, proven minimum) or "greedy" (Chvatal)
-    alternatives: int = 4           # further minimum covers tried (figure 7)
+    alternatives: int = 6           # further minimum covers tried (figure 7)
     alpha: float = 100.0            # weight of the curvature smoothness of setup boundaries
     smoothness: float = 0.2         # weight of boundary length between height fields
     boundary_smoothing: int = 2     # passes of boundary smoothing
@@ -248,7 +250,12 @@ def decompose(acc: Accessibility, settings: DecompositionSettings = Decompositio
     rows = np.flatnonzero(reachable)
     area = acc.cells.cell_area[rows]
     if settings.solver == "exact":
-        cover = minimum_covers(acc.cell_orientations[rows], settings.alternatives, area)
+        # Alternatives both with much overlap (room for the integration) and from opposite sides
+        # (a part turned over, each side at moderate tilts, rather than two near-equal setups
+        # that reach round at 90 degrees).
+        ups = acc.orientations
+        cover = minimum_covers(acc.cell_orientations[rows], settings.alternatives, area,
+                               pair_cost=lambda i, j: np.einsum("ij,ij->i", ups[i], ups[j]))
     else:
         greedy = greedy_cover(acc.cell_orientations[rows], area)
         cover = Cover(greedy, [], greedy, False, 0.0, (len(rows), len(acc.orientations)))
@@ -262,7 +269,9 @@ def decompose(acc: Accessibility, settings: DecompositionSettings = Decompositio
         score = graph.boundary_score(cell_patch)
         solutions.append({"orientations": [int(o) for o in chosen], "patches": len(patch_axis),
                           "boundary": score})
-        key = (len(patch_axis), score)
+        tilt = _mean_tilt(acc, chosen, patch_setup, patch_axis, cell_patch)
+        solutions[-1]["mean_tilt_deg"] = tilt
+        key = (len(patch_axis), round(tilt / 5.0), score)
         if best is None or key < best[0]:
             best = (key, chosen, patch_setup, patch_axis, cell_patch)
     lap("patches")
@@ -273,6 +282,18 @@ def decompose(acc: Accessibility, settings: DecompositionSettings = Decompositio
         patches.append(_make_patch(acc, setups, s, np.flatnonzero(cell_patch == k), axis))
         setups[s].patches.append(k)
     return Decomposition(acc, settings, setups, patches, cell_patch, hf, cover, solutions, timings)
+
+
+def _mean_tilt(acc, chosen, patch_setup, patch_axis, cell_patch) -> float:
+    """Area-weighted tilt of the tool from the setup's vertical, degrees."""
+    area = acc.cells.cell_area
+    total, weight = 0.0, 0.0
+    for k, (s, axis) in enumerate(zip(patch_setup, patch_axis)):
+        a = float(area[cell_patch == k].sum())
+        cosine = float(acc.directions[axis] @ acc.orientations[chosen[s]])
+        total += a * np.degrees(np.arccos(np.clip(cosine, -1.0, 1.0)))
+        weight += a
+    return total / max(weight, 1e-12)
 
 
 def _within(acc: Accessibility, orientation: int) -> np.ndarray:

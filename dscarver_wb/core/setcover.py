@@ -100,27 +100,35 @@ def _solve(A: np.ndarray, size: int | None, forbidden: list, time_limit: float):
     return sorted(np.flatnonzero(result.x > 0.5).tolist()), result
 
 
-def _other_pairs(A: np.ndarray, best: list, count: int) -> list:
-    """Further covers by two columns, found directly (every pair at once, one matrix product):
-    those with the most rows covered twice first (overlap leaves the integration room), each
-    sharing no column with the covers already taken, for variety."""
+def _other_pairs(A: np.ndarray, best: list, count: int, pair_cost=None, original=None) -> list:
+    """Further covers by two columns, found directly (every pair at once, one matrix product).
+    `count` of them shared out over the orderings, each cheapest first: the most rows covered twice, then
+    each `pair_cost(columns_i, columns_j)` given (a function of the original columns, or a list of
+    them); no cover shares a column with one taken before it."""
     missing = (~A).astype(np.float32)
     uncovered = missing.T @ missing                   # rows neither column of a pair covers
     i, j = np.nonzero(np.triu(uncovered == 0, k=1))
-    overlap = (A[:, i] & A[:, j]).sum(axis=0)
+    costs = [-(A[:, i] & A[:, j]).sum(axis=0)]
+    extra = [] if pair_cost is None else pair_cost if isinstance(pair_cost, (list, tuple)) else [pair_cost]
+    costs += [cost(original[i], original[j]) for cost in extra]
     taken, used = [], set(best)
-    for k in np.argsort(-overlap, kind="stable"):
-        if len(taken) >= count:
-            break
-        if i[k] in used or j[k] in used:
-            continue
-        taken.append([int(i[k]), int(j[k])])
-        used.update((int(i[k]), int(j[k])))
+    for n, cost in enumerate(costs):
+        found, share = 0, -(-(count - len(taken)) // (len(costs) - n))   # ceil of what is left
+        for k in np.argsort(cost, kind="stable"):
+            if found >= share:
+                break
+            if i[k] in used or j[k] in used:
+                continue
+            taken.append([int(i[k]), int(j[k])])
+            used.update((int(i[k]), int(j[k])))
+            found += 1
     return taken
 
 
-def minimum_covers(matrix, alternatives: int = 4, weights=None, time_limit: float = TIME_LIMIT_S) -> Cover:
-    """A proven minimum cover and up to `alternatives` more of the same size."""
+def minimum_covers(matrix, alternatives: int = 4, weights=None, time_limit: float = TIME_LIMIT_S,
+                   pair_cost=None) -> Cover:
+    """A proven minimum cover and up to `alternatives` more of the same size (covers by two
+    columns ordered by `pair_cost`, see _other_pairs)."""
     A = _check(matrix)
     greedy = greedy_cover(A, weights)
     reduced, original = reduce_matrix(A)
@@ -134,8 +142,8 @@ def minimum_covers(matrix, alternatives: int = 4, weights=None, time_limit: floa
         else:
             solutions = [sorted(int(c) for c in np.flatnonzero(np.isin(original, greedy)))]
             if len(solutions[0]) != 2:  # a greedy column was dominated: take its dominator's pair
-                solutions = [_other_pairs(reduced, [], 1)[0]]
-            solutions += _other_pairs(reduced, solutions[0], alternatives)
+                solutions = [_other_pairs(reduced, [], 1, pair_cost, original)[0]]
+            solutions += _other_pairs(reduced, solutions[0], alternatives, pair_cost, original)
         notes.append("proven by exhaustion: " + ("a single column covers every row" if len(full) else
                                                   "no single column covers every row"))
         found = [sorted(original[s].tolist()) for s in solutions]
@@ -152,7 +160,7 @@ def minimum_covers(matrix, alternatives: int = 4, weights=None, time_limit: floa
             best = None
     found = [best] if best is not None else []
     if best is not None and len(best) == 2:
-        found += _other_pairs(reduced, best, alternatives)
+        found += _other_pairs(reduced, best, alternatives, pair_cost, original)
     while best is not None and len(best) > 2 and len(found) <= alternatives:
         other, result = _solve(reduced, len(best), found, time_limit)
         if other is None:
