@@ -2,7 +2,9 @@
 and the workbench visible to a plain FreeCAD.
 
 1. Write `dscarver-freecad.pth` into the venv's site-packages with FreeCAD's library folder, its
-   Mod/Path folder (PathScripts), its Ext folder (the PySide shim) and its Mod folder (so that
+   Mod/Path folder (PathScripts), its Mod/Draft folder (CAM Jobs clone their models with Draft:
+   without it `import Draft` finds the folder, not Draft.py), its Ext folder (the PySide shim)
+   and its Mod folder (so that
    FreeCAD can load the Python side of the modules a document needs, e.g. PartDesign for the
    bodies of CAM tool bits), so `import FreeCAD, Path` works in the venv.
 2. Link the addon folder into FreeCAD's user Mod folder (asked of FreeCAD itself), so `freecad` and
@@ -29,7 +31,7 @@ def freecad_paths() -> list[str]:
     Debian's /usr/lib/freecad/lib is an alternatives link to the real folder; keep the link so that
     the paths survive a switch of alternatives."""
     for root in CANDIDATE_ROOTS:
-        paths = [os.path.join(root, sub) for sub in ("lib", "Mod/Path", "Ext", "Mod")]
+        paths = [os.path.join(root, sub) for sub in ("lib", "Mod/Path", "Mod/Draft", "Ext", "Mod")]
         if os.path.isfile(os.path.join(paths[0], "FreeCAD.so")) and all(map(os.path.isdir, paths[1:])):
             return paths
     sys.exit("dscarver setup: FreeCAD (lib/FreeCAD.so, Mod/Path, Ext) was not found under "

@@ -32,10 +32,15 @@ class Curvature:
         return self.k1 * self.k2
 
     def normal_curvature(self, directions: np.ndarray) -> np.ndarray:
-        """Curvature of the normal section along each vertex's direction (Euler's formula)."""
-        t = directions - np.einsum("ij,ij->i", directions, self.normals)[:, None] * self.normals
-        t /= np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-300)
-        return np.einsum("ij,ijk,ik->i", t, self.tensors, t)
+        return normal_curvature(self.tensors, self.normals, directions)
+
+
+def normal_curvature(tensors: np.ndarray, normals: np.ndarray, directions: np.ndarray) -> np.ndarray:
+    """Curvature of the normal section along each vertex's direction (Euler's formula), from
+    shape-operator tensors in world coordinates."""
+    t = directions - np.einsum("ij,ij->i", directions, normals)[:, None] * normals
+    t /= np.maximum(np.linalg.norm(t, axis=1, keepdims=True), 1e-300)
+    return np.einsum("ij,ijk,ik->i", t, tensors, t)
 
 
 def principal_curvatures(V: np.ndarray, F: np.ndarray) -> Curvature:

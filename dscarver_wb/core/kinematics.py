@@ -56,3 +56,34 @@ def ac_angles(axis_in_setup) -> tuple[float, float]:
 def axis_from_ac(a_deg: float, c_deg: float) -> np.ndarray:
     a, c = np.radians(a_deg), np.radians(c_deg)
     return np.array([np.sin(a) * np.sin(c), np.sin(a) * np.cos(c), np.cos(a)])
+
+
+KINEMATICS = ("xyzac-trt", "3-axis")
+
+
+def rotary_matrix(a_deg: float, c_deg: float) -> np.ndarray:
+    """Rx(A) Rz(C): where a table-tilting A/C machine puts a fixture point when at (A, C)."""
+    a, c = np.radians(a_deg), np.radians(c_deg)
+    rz = np.array([[np.cos(c), -np.sin(c), 0.0], [np.sin(c), np.cos(c), 0.0], [0.0, 0.0, 1.0]])
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, np.cos(a), -np.sin(a)], [0.0, np.sin(a), np.cos(a)]])
+    return rx @ rz
+
+
+def program_frame(rotation, translation, a_deg: float, c_deg: float, kinematics: str,
+                  vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(M, b, fixture rotation, fixture translation) for one patch: programmed points are
+    M m + b for model points m, and the tool axis is +Z.
+    xyzac-trt: the setup's fixture, then the table at (A, C): M = Rx(A) Rz(C) R, b = Rx Rz t.
+    3-axis: a fixture of its own, turned so the tool axis is +Z (M = Rx(A) Rz(C) R, the same
+    turn), its lowest point on the table and centred (as setup_frame)."""
+    if kinematics not in KINEMATICS:
+        raise InputError(f"unknown kinematics '{kinematics}'", None, "choose " + " or ".join(KINEMATICS))
+    rotation, translation = np.asarray(rotation, float), np.asarray(translation, float)
+    turn = rotary_matrix(a_deg, c_deg)
+    if kinematics == "xyzac-trt":
+        return turn @ rotation, turn @ translation, rotation, translation
+    M = turn @ rotation
+    placed = vertices @ M.T
+    lo, hi = placed.min(axis=0), placed.max(axis=0)
+    b = -np.array([(lo[0] + hi[0]) / 2.0, (lo[1] + hi[1]) / 2.0, lo[2]])
+    return M, b, M, b

@@ -1,0 +1,173 @@
+"""CAM Jobs for a setup decomposition: tool controllers, one Job per setup with its finishing
+operations, and G-code through FreeCAD's own post-processors.
+
+A Job needs a Part shape as its model; a scanned mesh converted face by face is slow and heavy,
+so each Job holds a light stand-in: the convex hull of the part as it sits in the Job's frame
+(the operations read the full mesh through their Setups link). With xyzac-trt one Job per setup,
+in the setup's fixture frame (rotary axes at zero); with 3-axis one Job per distinct tool axis of
+a setup, each in its own fixture frame that turns that axis to +Z.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import FreeCAD
+import numpy as np
+from scipy.spatial import ConvexHull
+
+from ..core.errors import InputError
+from ..core.kinematics import program_frame
+from . import fermat_finish
+from .pathcompat import Path, PathJob, PathPostProcessor, PathToolBit, PathToolController, tool_bit_folder
+
+POSTS = ("linuxcnc", "grbl")
+POST_ARGUMENTS = "--no-header --no-show-editor"   # no time stamp: equal inputs, equal programs
+
+
+@dataclass
+class JobPlan:
+    name: str
+    setup: int
+    patches: list          # 0-based patch indices
+    rotation: np.ndarray   # fixture: q = rotation m + translation (rotary axes at zero)
+    translation: np.ndarray
+
+
+def ball_end_controller(document, diameter: float, flute_length: float, shank_diameter: float,
+                        length: float | None = None, feed: float = 500.0, plunge: float | None = None,
+                        spindle: float = 12000.0, number: int = 1, name: str | None = None):
+    """A tool controller with a ball-end ToolBit of FreeCAD's own library shape; feeds in mm/min."""
+    source = os.path.join(tool_bit_folder(), "Bit", "6mm_Ball_End.fctb")
+    label = name or f"TC: {diameter:g} mm ball end"
+    bit = PathToolBit.Factory.CreateFrom(source, "BallEnd")
+    bit.Label = f"{diameter:g} mm ball end"
+    bit.Diameter = diameter
+    bit.CuttingEdgeHeight = flute_length
+    bit.ShankDiameter = shank_diameter
+    bit.Length = length or max(flute_length + 20.0, 50.0)
+    controller = PathToolController.Create(label, tool=bit, toolNumber=number)
+    controller.HorizFeed = f"{feed} mm/min"
+    controller.VertFeed = f"{plunge or feed / 2.0} mm/min"
+    controller.SpindleSpeed = spindle
+    return controller
+
+
+def hull_solid(points: np.ndarray):
+    """A Part solid of the convex hull of `points` (the Job model's stand-in)."""
+    import Part
+
+    hull = ConvexHull(points)
+    faces = []
+    centre = points[hull.vertices].mean(axis=0)
+    for simplex in hull.simplices:
+        a, b, c = points[simplex]
+        if np.dot(np.cross(b - a, c - a), a - centre) < 0:   # outward
+            b, c = c, b
+        wire = Part.makePolygon([FreeCAD.Vector(*map(float, p)) for p in (a, b, c, a)])
+        faces.append(Part.Face(wire))
+    shell = Part.Shell(faces)
+    return Part.Solid(shell)
+
+
+def job_plans(decomposition, kinematics: str) -> list[JobPlan]:
+    plans = []
+    V = decomposition.accessibility.mesh.vertices
+    for s, setup in enumerate(decomposition.setups):
+        if kinematics == "xyzac-trt":
+            plans.append(JobPlan(f"Setup{len(plans) + 1}", s, list(setup.patches), setup.rotation,
+                                 setup.translation))
+            continue
+        by_axis = {}
+        for k in setup.patches:
+            by_axis.setdefault(decomposition.patches[k].axis_index, []).append(k)
+        for patches in by_axis.values():
+            p = decomposition.patches[patches[0]]
+            _, _, rotation, translation = program_frame(setup.rotation, setup.translation, p.a_deg,
+                                                        p.c_deg, "3-axis", V)
+            plans.append(JobPlan(f"Setup{len(plans) + 1}", s, patches, rotation, translation))
+    return plans
+
+
+def create_job(document, name: str, model_points: np.ndarray, controller):
+    """A CAM Job whose model is the hull of `model_points` (already in the Job's frame) and whose
+    only tool controller is `controller`."""
+    FreeCAD.setActiveDocument(document.Name)
+    stand_in = document.addObject("Part::Feature", f"{name}Model")
+    stand_in.Shape = hull_solid(model_points)
+    stand_in.Label = f"{name} model (convex hull of the part)"
+    job = PathJob.Create(name, [stand_in])
+    job.Label = name
+    for default in list(job.Tools.Group):
+        if default is not controller:
+            job.Tools.removeObject(default)
+            _remove_tool_controller(document, default)
+    job.Proxy.addToolController(controller)
+    if stand_in.ViewObject is not None:
+        stand_in.ViewObject.Visibility = False
+    return job
+
+
+def _remove_tool_controller(document, controller):
+    tool = getattr(controller, "Tool", None)
+    document.removeObject(controller.Name)
+    if tool is not None and document.getObject(tool.Name) is not None:
+        document.removeObject(tool.Name)
+
+
+def carve_jobs(document, setups_obj, controller_factory, kinematics: str, **op_values) -> list:
+    """One Job per plan with one Fermat finish per patch; `controller_factory(number)` makes each
+    Job's tool controller. Returns [(JobPlan, job, [ops])]."""
+    decomposition = setups_obj.Proxy.result(setups_obj)
+    V = decomposition.accessibility.mesh.vertices
+    built = []
+    for plan in job_plans(decomposition, kinematics):
+        controller = controller_factory(1)
+        job = create_job(document, plan.name, V @ plan.rotation.T + plan.translation, controller)
+        ops = []
+        for k in plan.patches:
+            op = fermat_finish.create(job, controller, setups=setups_obj, patch=k + 1,
+                                      name=f"{plan.name}Patch{k + 1}",
+                                      Kinematics="XYZAC-TRT" if kinematics == "xyzac-trt" else "3-Axis",
+                                      **op_values)
+            ops.append(op)
+        built.append((plan, job, ops))
+    return built
+
+
+class _Fixture:
+    """What FreeCAD's Post command hands the post first: the work offset (G54)."""
+
+    def __init__(self, fixture: str):
+        self.Name = self.Label = "Fixture"
+        self.Path = Path.Path([Path.Command(fixture)])
+
+
+def post_objects(job) -> list:
+    """The list FreeCAD's Post command builds for a Job: fixture, then each tool controller when
+    it changes, then the active operations."""
+    objects, current = [], None
+    for fixture in (job.Fixtures or ["G54"]):
+        objects.append(_Fixture(fixture))
+        for op in job.Operations.Group:
+            if not getattr(op, "Active", True):
+                continue
+            controller = getattr(op, "ToolController", None)
+            if controller is not None and controller is not current:
+                objects.append(controller)
+                current = controller
+            objects.append(op)
+    return objects
+
+
+def post_job(job, post: str, filename: str) -> str:
+    """Write the Job's program with FreeCAD's post-processor `post` to `filename`; return the text."""
+    if post not in POSTS:
+        raise InputError(f"unknown post-processor '{post}'", None, "choose " + " or ".join(POSTS))
+    processor = PathPostProcessor.PostProcessor.load(post)
+    text = processor.export(post_objects(job), filename, POST_ARGUMENTS)
+    if text is None:              # grbl writes the file and returns nothing
+        with open(filename) as handle:
+            text = handle.read()
+    return text

@@ -1,0 +1,266 @@
+"""`DSCarver Fermat Finish`: an iso-scallop Fermat-spiral finishing operation in FreeCAD's CAM model.
+
+A Path::FeaturePython in the ObjectOp model (tool controller, heights, coolant; FreeCAD's posts
+write its G-code). One operation finishes one patch of a `DSCarver Setups` object, or a given open
+surface (a Mesh::Feature or Part faces) along a given tool axis. Its commands are in the program
+frame of its Job: for xyzac-trt the setup's fixture with the table at the patch's A and C, set by
+G0 moves before any cutting; for 3-axis a fixture of its own that turns the tool axis to +Z. The
+programmed X, Y, Z are the tool tip; the cutter comes down from ClearanceHeight along the tool
+axis, plunges from SafeHeight at the vertical feed, cuts one continuous run and leaves the same way.
+"""
+
+from __future__ import annotations
+
+import json
+
+import FreeCAD
+import numpy as np
+
+from ..core.errors import DSCarverError, InputError
+from ..core.finishing import FinishSettings, finish_surface, patch_surface
+from ..core.kinematics import program_frame, setup_frame
+from ..core.mesh import surface_area
+from . import progress
+from .partmesh import mesh_from_object
+from .pathcompat import Path, PathOp
+from .setups import placement
+from .toolbits import cutter_from_tool_controller
+
+TYPE_NAME = "DSCarver Fermat Finish"
+PATTERNS = ["FermatSpiral"]
+KINEMATICS = ["XYZAC-TRT", "3-Axis"]
+APPROACH_MM = 2.0      # SafeHeight above the entry point by default
+
+INPUTS = [
+    ("App::PropertyLink", "Setups", "Patch", "The DSCarver Setups object whose patch this finishes", None),
+    ("App::PropertyInteger", "Patch", "Patch", "Number of the patch (1 = first) in the Setups object", 1),
+    ("App::PropertyLink", "Surface", "Patch",
+     "Instead of a patch: an open surface (Mesh::Feature or Part faces) to finish along SurfaceAxis", None),
+    ("App::PropertyVector", "SurfaceAxis", "Patch",
+     "Tool axis (tip to spindle) for the Surface, in document coordinates", FreeCAD.Vector(0, 0, 1)),
+    ("App::PropertyEnumeration", "Pattern", "Finish", "Tool path pattern", None),
+    ("App::PropertyLength", "ScallopHeight", "Finish", "Largest residual height between passes", 0.02),
+    ("App::PropertyEnumeration", "Kinematics", "Finish",
+     "XYZAC-TRT: table-tilting A/C machine, A/C positioned by G0; 3-Axis: no rotary words", None),
+    ("App::PropertyInteger", "HeatIterations", "Finish", "Rounds of the nonhomogeneous heat method", 3),
+    ("App::PropertyInteger", "RefineIterations", "Finish", "Path refinement iterations", 20),
+    ("App::PropertyLength", "PointSpacing", "Finish", "Distance between path points", 0.1),
+]
+RESULTS = [
+    ("App::PropertyLength", "PathLength", "Length of the cutting run"),
+    ("App::PropertyInteger", "CuttingRuns", "Cutting runs between retractions (1 for a Fermat spiral)"),
+    ("App::PropertyInteger", "Points", "Cutter locations"),
+    ("App::PropertyAngle", "AAngle", "A position of the table for this patch"),
+    ("App::PropertyAngle", "CAngle", "C position of the table for this patch"),
+    ("App::PropertyPlacement", "FixturePlacement", "Where a model point sits on the machine table "
+     "(rotary axes at zero): the part as clamped for this program"),
+    ("App::PropertyArea", "UnmachinableArea", "Area where the ball does not fit the concavity"),
+    ("App::PropertyArea", "LiftedArea", "Area where locations were lifted above the target"),
+    ("App::PropertyLength", "MaxLift", "Largest lift of a location above its contact"),
+    ("App::PropertyString", "Report", "Summary of the path (JSON)"),
+]
+
+
+def _enumerations():
+    return {"Pattern": PATTERNS, "Kinematics": KINEMATICS}
+
+
+class ObjectFermatFinish(PathOp.ObjectOp):
+    def opFeatures(self, obj):
+        return PathOp.FeatureTool | PathOp.FeatureHeights | PathOp.FeatureCoolant
+
+    def initOperation(self, obj):
+        self._add_properties(obj)
+
+    def opOnDocumentRestored(self, obj):
+        self._add_properties(obj)
+
+    def _add_properties(self, obj):
+        for kind, name, group, tip, default in INPUTS:
+            if name not in obj.PropertiesList:
+                obj.addProperty(kind, name, group, tip)
+                if kind == "App::PropertyEnumeration":
+                    setattr(obj, name, _enumerations()[name])
+                elif default is not None:
+                    setattr(obj, name, default)
+        for kind, name, tip in RESULTS:
+            if name not in obj.PropertiesList:
+                obj.addProperty(kind, name, "Results", tip, 8 | 1)
+
+    def opSetDefaultValues(self, obj, job):
+        # Heights are absolute Z in the program frame; set from the geometry by create().
+        for name in ("ClearanceHeight", "SafeHeight"):
+            obj.setExpression(name, None)
+
+    # 0.20 saves no proxy state; 1.x asks dumps/loads.
+    def dumps(self):
+        return None
+
+    def loads(self, state):
+        return None
+
+    # --- inputs
+    def settings(self, obj) -> FinishSettings:
+        return FinishSettings(scallop=obj.ScallopHeight.Value, pattern="fermat",
+                              heat_iterations=obj.HeatIterations, refine_iterations=obj.RefineIterations,
+                              point_spacing=obj.PointSpacing.Value)
+
+    def cutter(self, obj):
+        if obj.ToolController is None:
+            raise InputError("no tool controller is selected", obj.Label,
+                             "pick a ball-end tool controller of the Job")
+        return cutter_from_tool_controller(obj.ToolController)
+
+    def plan(self, obj):
+        """(surface, part, axis, fixture rotation, translation, A, C, label) of what to finish,
+        model coordinates."""
+        kinematics = obj.Kinematics.lower()
+        if obj.Surface is not None:
+            surface = mesh_from_object(obj.Surface)
+            axis = np.array([obj.SurfaceAxis.x, obj.SurfaceAxis.y, obj.SurfaceAxis.z], dtype=float)
+            if not np.linalg.norm(axis) > 0:
+                raise InputError("SurfaceAxis has no length", obj.Label, "give the tool axis, e.g. (0, 0, 1)")
+            axis /= np.linalg.norm(axis)
+            rotation, translation = setup_frame(axis, surface.vertices)
+            return surface, surface, axis, rotation, translation, 0.0, 0.0, kinematics
+        setups = obj.Setups
+        if setups is None or not hasattr(getattr(setups, "Proxy", None), "result"):
+            raise InputError("neither a Setups object nor a Surface is linked", obj.Label,
+                             "link a DSCarver Setups object and choose its Patch, or a Surface")
+        if "Invalid" in setups.State:
+            raise InputError(f"the linked setups failed: {setups.getStatusString()}", obj.Label,
+                             "fix the setup decomposition first")
+        decomposition = setups.Proxy.result(setups)
+        index = obj.Patch - 1
+        if not 0 <= index < len(decomposition.patches):
+            raise InputError(f"there is no patch {obj.Patch}", obj.Label,
+                             f"choose a patch from 1 to {len(decomposition.patches)}")
+        patch = decomposition.patches[index]
+        setup = decomposition.setups[patch.setup]
+        acc = decomposition.accessibility
+        return (patch_surface(decomposition, index), acc.mesh, patch.axis, setup.rotation,
+                setup.translation, patch.a_deg, patch.c_deg, kinematics)
+
+    # --- execution
+    def opExecute(self, obj):
+        try:
+            self._execute(obj)
+        except DSCarverError as exc:
+            self.commandlist = []
+            self._clear(obj)
+            FreeCAD.Console.PrintError(f"{obj.Label}: {exc}\n")
+            raise
+
+    def _execute(self, obj):
+        surface, part, axis, rotation, translation, a, c, kinematics = self.plan(obj)
+        cutter = self.cutter(obj)
+        self._check_tool(obj, cutter)
+        result = finish_surface(surface, axis, cutter, self.settings(obj), part=part, progress=progress.report)
+        M, b, fixture_rotation, fixture_translation = program_frame(rotation, translation, a, c,
+                                                                    kinematics, part.vertices)
+        tips = result.locations.tips @ M.T + b
+        top = float((part.vertices @ M.T + b)[:, 2].max())
+        clearance, safe = obj.ClearanceHeight.Value, obj.SafeHeight.Value
+        if clearance < top + 1.0:
+            raise InputError(f"ClearanceHeight {clearance:g} mm is below the part's top ({top:.3f} mm) "
+                             f"in this program's frame", obj.Label,
+                             f"set ClearanceHeight to at least {top + 5.0:.1f} mm")
+        if not tips[0, 2] < safe <= clearance:
+            raise InputError(f"SafeHeight {safe:g} mm must lie between the entry point "
+                             f"({tips[0, 2]:.3f} mm) and ClearanceHeight ({clearance:g} mm)", obj.Label,
+                             f"set SafeHeight to about {tips[0, 2] + APPROACH_MM:.1f} mm")
+        self._emit(obj, tips, a, c, kinematics, clearance, safe, result)
+        self._store(obj, result, a, c, kinematics, fixture_rotation, fixture_translation, len(surface.faces))
+
+    def _check_tool(self, obj, cutter):
+        if obj.Surface is None and obj.Setups is not None:
+            analysed = obj.Setups.Proxy.result(obj.Setups).accessibility.cutter
+            if abs(analysed.ball_radius - cutter.ball_radius) > 1e-6:
+                raise InputError(f"the tool controller's {cutter.diameter:g} mm ball is not the "
+                                 f"{analysed.diameter:g} mm ball the accessibility analysis used",
+                                 obj.Label, "pick the matching tool controller, or recompute the "
+                                 "analysis for this tool (link it as its ToolController)")
+
+    def _emit(self, obj, tips, a, c, kinematics, clearance, safe, result):
+        add = self.commandlist.append
+        add(Path.Command(f"(DSCarver Fermat spiral: scallop {obj.ScallopHeight.Value:g} mm, "
+                         f"{result.length:.1f} mm, one cutting run)"))
+        add(Path.Command("G0", {"Z": clearance}))
+        if kinematics == "xyzac-trt":
+            add(Path.Command(f"(tilt the table: A {a:.3f} C {c:.3f})"))
+            add(Path.Command("G0", {"A": round(a, 4), "C": round(c, 4)}))
+        x0, y0, z0 = (float(v) for v in tips[0])
+        add(Path.Command("G0", {"X": x0, "Y": y0}))
+        add(Path.Command("G0", {"Z": safe}))
+        add(Path.Command("G1", {"Z": z0, "F": self.vertFeed}))
+        feed = self.horizFeed
+        for x, y, z in tips[1:].tolist():
+            add(Path.Command("G1", {"X": x, "Y": y, "Z": z, "F": feed}))
+        add(Path.Command("G1", {"Z": max(safe, float(tips[-1, 2]) + APPROACH_MM), "F": self.vertFeed}))
+
+    def _store(self, obj, result, a, c, kinematics, rotation, translation, faces):
+        summary = result.summary()
+        summary.update({"a_deg": a, "c_deg": c, "kinematics": kinematics,
+                        "axis": result.axis.tolist(), "faces": int(faces),
+                        "area_mm2": surface_area(result.surface.vertices, result.surface.faces)})
+        obj.PathLength = result.length
+        obj.CuttingRuns = result.cutting_runs
+        obj.Points = result.locations.count
+        obj.AAngle, obj.CAngle = (a, c) if kinematics == "xyzac-trt" else (0.0, 0.0)
+        obj.FixturePlacement = placement(rotation, translation)
+        obj.UnmachinableArea = result.unmachinable_area
+        obj.LiftedArea = result.lifted_area
+        obj.MaxLift = result.max_lift
+        obj.Report = json.dumps(summary)
+
+    def _clear(self, obj):
+        obj.PathLength, obj.CuttingRuns, obj.Points = 0.0, 0, 0
+        obj.UnmachinableArea, obj.LiftedArea, obj.MaxLift = 0.0, 0.0, 0.0
+        obj.Report = ""
+
+
+def SetupProperties():
+    return [entry[1] for entry in INPUTS]
+
+
+def Create(name, obj=None, parentJob=None):
+    """FreeCAD's op factory signature (PathSetupSheet.RegisterOperation)."""
+    if obj is None:
+        obj = FreeCAD.ActiveDocument.addObject("Path::FeaturePython", name)
+    obj.Proxy = ObjectFermatFinish(obj, name, parentJob)
+    return obj
+
+
+def create(job, tool_controller, setups=None, patch: int = 1, surface=None, axis=(0.0, 0.0, 1.0),
+           name: str = "FermatFinish", **values):
+    """Add a finishing operation to `job` for patch `patch` (1-based) of `setups`, or for an open
+    `surface` along `axis`; `values` set its inputs (ScallopHeight=0.02, Kinematics="3-Axis").
+    Heights come from the part: clearance 5 mm above its top in the program frame, the plunge
+    from 2 mm above the entry. Not recomputed yet."""
+    known = {entry[1] for entry in INPUTS}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise InputError(f"'{unknown[0]}' is not a property of {TYPE_NAME}", name,
+                         "use one of: " + ", ".join(sorted(known)))
+    document = job.Document
+    obj = document.addObject("Path::FeaturePython", name)
+    obj.Proxy = ObjectFermatFinish(obj, name, job)
+    obj.ToolController = tool_controller
+    obj.Setups, obj.Patch, obj.Surface = setups, int(patch), surface
+    obj.SurfaceAxis = FreeCAD.Vector(*map(float, axis))
+    for key, value in values.items():
+        setattr(obj, key, value)
+    obj.Label = f"Fermat finish patch {patch}" if surface is None else f"Fermat finish {surface.Label}"
+    set_default_heights(obj)
+    return obj
+
+
+def set_default_heights(obj) -> None:
+    """ClearanceHeight 5 mm above the part's top in the program frame; SafeHeight 2 mm above the
+    highest point of the finished surface (the tip at the entry lies at or below it)."""
+    surface, part, axis, rotation, translation, a, c, kinematics = obj.Proxy.plan(obj)
+    M, b, _, _ = program_frame(rotation, translation, a, c, kinematics, part.vertices)
+    top = float((part.vertices @ M.T + b)[:, 2].max())
+    patch_top = float((surface.vertices @ M.T + b)[:, 2].max())
+    obj.ClearanceHeight = top + 5.0
+    obj.SafeHeight = min(patch_top + APPROACH_MM, top + 5.0)

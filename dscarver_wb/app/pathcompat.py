@@ -1,0 +1,60 @@
+"""FreeCAD's Path (0.20: PathScripts) and CAM (0.21, 1.x: Path.*) modules under one set of names,
+so the rest of the workbench does not care which FreeCAD it runs in (tested on 0.20.2)."""
+
+from __future__ import annotations
+
+import os
+
+try:                                   # FreeCAD 0.21 and 1.x
+    import Path.Base.Util as PathUtil
+    import Path.Main.Job as PathJob
+    import Path.Op.Base as PathOp
+    import Path.Post.Processor as PathPostProcessor
+    import Path.Tool.Bit as PathToolBit
+    import Path.Tool.Controller as PathToolController
+    import PathScripts.PathUtils as PathUtils
+    import Path.Base.SetupSheet as PathSetupSheet
+except ImportError:                    # FreeCAD 0.20
+    from PathScripts import PathJob, PathOp, PathPostProcessor, PathPreferences, PathSetupSheet, \
+        PathToolBit, PathToolController, PathUtil, PathUtils
+
+    # FreeCAD imported as a library (the venv, the `dscarver` command) reports its home as the
+    # library folder, where there is no Mod/Path: posts, tool bits and their shapes would not be
+    # found. Point those searches at the FreeCAD that PathScripts really lives in (freecadcmd and
+    # the GUI already agree with it).
+    def _rehome():
+        import FreeCAD
+
+        scripts = os.path.dirname(os.path.abspath(PathPreferences.__file__))
+        home = os.path.dirname(os.path.dirname(os.path.dirname(scripts))) + os.sep
+        wrong = FreeCAD.getHomePath()
+        if os.path.isdir(os.path.join(wrong, "Mod", "Path")):
+            return
+
+        def fixed(function):
+            def call(*args):
+                value = function(*args)
+                if isinstance(value, list):
+                    return [v.replace(wrong, home, 1) if v.startswith(wrong) else v for v in value]
+                return value.replace(wrong, home, 1) if value.startswith(wrong) else value
+            return call
+
+        for name in ("pathScriptsSourcePath", "pathDefaultToolsPath", "searchPathsTool", "searchPathsPost"):
+            setattr(PathPreferences, name, fixed(getattr(PathPreferences, name)))
+
+    _rehome()
+
+import FreeCAD
+import Path
+
+__all__ = ["Path", "PathJob", "PathOp", "PathPostProcessor", "PathSetupSheet", "PathToolBit",
+           "PathToolController", "PathUtil", "PathUtils", "tool_bit_folder"]
+
+
+def tool_bit_folder() -> str:
+    """FreeCAD's own tool-bit library (the .fctb files and their shapes)."""
+    for sub in (("Mod", "CAM", "Tools"), ("Mod", "Path", "Tools")):
+        folder = os.path.join(FreeCAD.getResourceDir(), *sub)
+        if os.path.isdir(folder):
+            return folder
+    raise FileNotFoundError("FreeCAD's Path tool library was not found")
