@@ -9,6 +9,10 @@
                                 [--save DOC.FCStd]
     dscarver setups MESH [the same] [--solver exact|greedy] [--alternatives N] [--alpha A]
                          [--keep-specks]
+    dscarver carve MESH [the same] [--cutter-diameter 4] [--scallop 0.02] [--post linuxcnc|grbl]
+                        [--kinematics xyzac-trt|3-axis] [--feed 500] [--out DIR]
+    dscarver finish SURFACE --axis X,Y,Z [--pattern fermat] [--cutter-diameter 4] [--scallop 0.02]
+                        [--post linuxcnc|grbl] [--out DIR]
 
 Exit status: 0 valid, 1 the mesh fails validation, 2 the input cannot be used at all.
 Errors are one line on stderr, never a traceback.
@@ -208,12 +212,16 @@ def _analysis_document(args):
     document = FreeCAD.newDocument("DSCarver")
     part = mesh_to_feature(document, mesh, "Part")
     values = dict(BallDiameter=args.ball_diameter, FluteLength=args.flute_length or 2.0 * args.ball_diameter,
-                  ShankDiameter=args.shank_diameter or args.ball_diameter, Stickout=args.stickout,
-                  HolderDiameter=args.holder_diameter, HolderLength=args.holder_length,
-                  CellCount=args.cells, DirectionCount=args.directions,
-                  OrientationCount=args.orientations, OrientationSampling=args.sampling.capitalize(),
-                  Seed=args.seed, ConeAngle=args.cone, TiltLimit=args.tilt, OpenSurface=args.open)
+                  ShankDiameter=args.shank_diameter or args.ball_diameter, **_analysis_values(args))
     return document, accessibility.create(document, part, **values)
+
+
+def _analysis_values(args) -> dict:
+    """Accessibility properties from the command line, apart from the cutter's sizes."""
+    return dict(Stickout=args.stickout, HolderDiameter=args.holder_diameter, HolderLength=args.holder_length,
+                CellCount=args.cells, DirectionCount=args.directions,
+                OrientationCount=args.orientations, OrientationSampling=args.sampling.capitalize(),
+                Seed=args.seed, ConeAngle=args.cone, TiltLimit=args.tilt, OpenSurface=args.open)
 
 
 def _recompute(document, *objects) -> None:
@@ -301,6 +309,88 @@ def cmd_setups(args) -> int:
         FreeCAD.closeDocument(document.Name)
 
 
+def _carve_options(args):
+    from .app.carve import CarveOptions
+
+    finish = {"HeatIterations": args.heat_iterations, "RefineIterations": args.refine_iterations,
+              "PointSpacing": args.point_spacing}
+    return CarveOptions(cutter_diameter=args.ball_diameter, flute_length=args.flute_length,
+                        shank_diameter=args.shank_diameter, scallop=args.scallop, post=args.post,
+                        kinematics=args.kinematics, feed=args.feed, spindle=args.spindle, finish=finish)
+
+
+def _print_outputs(report: dict, out_dir: str, stem: str) -> None:
+    print(f"{report['model']}: {report['setups']} programs, {report['patches']} patches, "
+          f"{report['cutting_runs']} cutting runs, {report['path_length_mm']:.0f} mm of path")
+    for patch in report["patch_list"]:
+        print(f"  {patch['job']:8s} {patch['name']:28s} {patch['area_mm2']:8.1f} mm^2  "
+              f"{patch['path_length_mm']:8.1f} mm  runs {patch['cutting_runs']}  "
+              f"lifted {patch['lifted_area_mm2']:.1f} mm^2  unmachinable {patch['unmachinable_area_mm2']:.1f} mm^2")
+    print("  time    " + ", ".join(f"{k[:-2]} {v:.1f} s" for k, v in report["timings_s"].items()))
+    for name in report["programs"] + [f"{stem}-setups.json", f"{stem}-report.json", f"{stem}.FCStd"]:
+        print(f"  wrote {os.path.join(out_dir, name)}")
+
+
+def cmd_carve(args) -> int:
+    import FreeCAD
+
+    from .app.carve import carve_document, write_outputs
+
+    mesh = load_input(args.mesh, args.object)
+    if args.scale_to is not None:
+        mesh = scaled_to(mesh, args.scale_to)
+    options = _carve_options(args)
+    analysis = _analysis_values(args)
+    options.accessibility.update(analysis)
+    options.setups.update(Solver=args.solver.capitalize(), KeepSpecks=args.keep_specks)
+    listener = _progress_printer()
+    carving = carve_document(mesh, options, listener)
+    try:
+        report = write_outputs(carving, args.out, args.mesh, listener)
+        _print_outputs(report, args.out, os.path.splitext(os.path.basename(args.mesh))[0])
+    finally:
+        FreeCAD.closeDocument(carving.document.Name)
+    return 0
+
+
+def cmd_finish(args) -> int:
+    import FreeCAD
+
+    from .app.carve import finish_document, write_outputs
+
+    try:
+        axis = [float(v) for v in args.axis.split(",")]
+    except ValueError:
+        axis = []
+    if len(axis) != 3:
+        raise InputError(f"--axis takes three numbers X,Y,Z, got '{args.axis}'", None, "e.g. --axis 0,0,1")
+    mesh = load_input(args.surface, args.object)
+    if args.scale_to is not None:
+        mesh = scaled_to(mesh, args.scale_to)
+    listener = _progress_printer()
+    carving = finish_document(mesh, axis, _carve_options(args), listener)
+    try:
+        report = write_outputs(carving, args.out, args.surface, listener)
+        _print_outputs(report, args.out, os.path.splitext(os.path.basename(args.surface))[0])
+    finally:
+        FreeCAD.closeDocument(carving.document.Name)
+    return 0
+
+
+def add_finishing_arguments(command) -> None:
+    command.add_argument("--pattern", choices=["fermat"], default="fermat", help="tool path pattern")
+    command.add_argument("--scallop", type=float, default=0.02, metavar="MM", help="scallop height (default 0.02)")
+    command.add_argument("--post", choices=["linuxcnc", "grbl"], default="linuxcnc",
+                         help="FreeCAD post-processor (default linuxcnc)")
+    command.add_argument("--feed", type=float, default=500.0, metavar="MM/MIN", help="cutting feed (default 500)")
+    command.add_argument("--spindle", type=float, default=12000.0, metavar="RPM", help="default 12000")
+    command.add_argument("--heat-iterations", type=int, default=3, help="heat-method rounds (default 3)")
+    command.add_argument("--refine-iterations", type=int, default=20, help="path refinement iterations (default 20)")
+    command.add_argument("--point-spacing", type=float, default=0.1, metavar="MM",
+                         help="distance between path points (default 0.1)")
+    command.add_argument("--out", default=".", metavar="DIR", help="output folder (default: here)")
+
+
 def parser() -> argparse.ArgumentParser:
     top = argparse.ArgumentParser(prog="dscarver", description="DSCarver: setup and Fermat-spiral "
                                   "finishing planning for 3+2-axis CNC, on FreeCAD")
@@ -342,6 +432,26 @@ def parser() -> argparse.ArgumentParser:
     setups.add_argument("--json", action="store_true", help="print the summary as JSON")
     setups.add_argument("--save", metavar="DOC.FCStd", help="save the FreeCAD document with its results")
     setups.set_defaults(run=cmd_setups)
+    carve = sub.add_parser("carve", help="the whole chain: setups, one CAM Job per setup with Fermat-"
+                           "spiral finishing of every patch, programs from FreeCAD's post, setup sheet")
+    add_accessibility_arguments(carve)
+    add_finishing_arguments(carve)
+    carve.add_argument("--kinematics", choices=["xyzac-trt", "3-axis"], default="xyzac-trt",
+                       help="table-tilting A/C machine, or 3-axis with a fixture per tool axis")
+    carve.add_argument("--solver", choices=["exact", "greedy"], default="exact", help="setup cover solver")
+    carve.add_argument("--keep-specks", action="store_true", help="keep small patches as patches")
+    carve.set_defaults(run=cmd_carve)
+    finish = sub.add_parser("finish", help="finish one open surface (a height field along --axis), 3-axis")
+    finish.add_argument("surface", help="an open surface mesh (.stl, .obj, .off, .ply) or .FCStd with --object")
+    finish.add_argument("--object", help="the surface's name or label inside a .FCStd document")
+    finish.add_argument("--scale-to", type=float, metavar="MM", help="scale so the longest side is MM mm")
+    finish.add_argument("--axis", required=True, metavar="X,Y,Z", help="tool axis, tip to spindle")
+    finish.add_argument("--cutter-diameter", "--ball-diameter", dest="ball_diameter", type=float, default=4.0,
+                        metavar="MM", help="ball-end cutter diameter (default 4)")
+    finish.add_argument("--flute-length", type=float, metavar="MM", help="default 2 x diameter")
+    finish.add_argument("--shank-diameter", type=float, metavar="MM", help="default: the ball's diameter")
+    add_finishing_arguments(finish)
+    finish.set_defaults(run=cmd_finish)
     return top
 
 
@@ -349,7 +459,8 @@ def add_accessibility_arguments(command) -> None:
     command.add_argument("mesh", help="a closed mesh (.stl, .obj, .off, .ply) or a .FCStd with --object")
     command.add_argument("--object", help="the part's name or label inside a .FCStd document")
     command.add_argument("--scale-to", type=float, metavar="MM", help="scale so the longest side is MM mm")
-    command.add_argument("--ball-diameter", type=float, default=4.0, metavar="MM", help="default 4")
+    command.add_argument("--ball-diameter", "--cutter-diameter", dest="ball_diameter", type=float, default=4.0,
+                         metavar="MM", help="ball-end cutter diameter (default 4)")
     command.add_argument("--flute-length", type=float, metavar="MM", help="from the tip; default 2 x diameter")
     command.add_argument("--shank-diameter", type=float, metavar="MM", help="default: the ball's diameter")
     command.add_argument("--stickout", type=float, default=0.0, metavar="MM",

@@ -10,6 +10,8 @@ a setup, each in its own fixture frame that turns that axis to +Z.
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 from dataclasses import dataclass
 
@@ -54,11 +56,19 @@ def ball_end_controller(document, diameter: float, flute_length: float, shank_di
     return controller
 
 
-def hull_solid(points: np.ndarray):
-    """A Part solid of the convex hull of `points` (the Job model's stand-in)."""
+def hull_solid(points: np.ndarray, max_points: int = 400):
+    """A Part solid of the convex hull of `points` (the Job model's stand-in), of at most about
+    2 x `max_points` triangles: a Part face per triangle costs milliseconds."""
     import Part
 
     hull = ConvexHull(points)
+    if len(hull.vertices) > max_points:
+        corners = points[hull.vertices]
+        keep = np.random.default_rng(0).choice(len(corners), max_points, replace=False)
+        # Keep the extremes so the stand-in spans the part's bounding box.
+        extremes = np.concatenate([np.argmin(corners, axis=0), np.argmax(corners, axis=0)])
+        points = corners[np.unique(np.concatenate([keep, extremes]))]
+        hull = ConvexHull(points)
     faces = []
     centre = points[hull.vertices].mean(axis=0)
     for simplex in hull.simplices:
@@ -97,34 +107,35 @@ def create_job(document, name: str, model_points: np.ndarray, controller):
     stand_in = document.addObject("Part::Feature", f"{name}Model")
     stand_in.Shape = hull_solid(model_points)
     stand_in.Label = f"{name} model (convex hull of the part)"
-    job = PathJob.Create(name, [stand_in])
+    # A Job without a template makes a default 5 mm end mill (a tool-bit body: seconds); hand it
+    # ours instead, the one tool controller this Job holds.
+    make_default = PathToolController.Create
+    PathToolController.Create = lambda *args, **kwargs: controller
+    try:
+        job = PathJob.Create(name, [stand_in])
+    finally:
+        PathToolController.Create = make_default
     job.Label = name
-    for default in list(job.Tools.Group):
-        if default is not controller:
-            job.Tools.removeObject(default)
-            _remove_tool_controller(document, default)
-    job.Proxy.addToolController(controller)
+    if controller.Name not in [tc.Name for tc in job.Tools.Group]:
+        job.Proxy.addToolController(controller)
     if stand_in.ViewObject is not None:
         stand_in.ViewObject.Visibility = False
     return job
 
 
-def _remove_tool_controller(document, controller):
-    tool = getattr(controller, "Tool", None)
-    document.removeObject(controller.Name)
-    if tool is not None and document.getObject(tool.Name) is not None:
-        document.removeObject(tool.Name)
-
-
 def carve_jobs(document, setups_obj, controller_factory, kinematics: str, **op_values) -> list:
-    """One Job per plan with one Fermat finish per patch; `controller_factory(number)` makes each
-    Job's tool controller. Returns [(JobPlan, job, [ops])]."""
+    """One Job per plan with one Fermat finish per patch; `controller_factory(job_name)` makes
+    each Job's tool controller. Returns [(JobPlan, job, [ops])]."""
     decomposition = setups_obj.Proxy.result(setups_obj)
     V = decomposition.accessibility.mesh.vertices
-    built = []
+    # All Jobs first: creating a Job recomputes the document, which would run earlier operations.
+    jobs = []
     for plan in job_plans(decomposition, kinematics):
-        controller = controller_factory(1)
-        job = create_job(document, plan.name, V @ plan.rotation.T + plan.translation, controller)
+        controller = controller_factory(plan.name)
+        jobs.append((plan, create_job(document, plan.name, V @ plan.rotation.T + plan.translation,
+                                      controller), controller))
+    built = []
+    for plan, job, controller in jobs:
         ops = []
         for k in plan.patches:
             op = fermat_finish.create(job, controller, setups=setups_obj, patch=k + 1,
@@ -166,8 +177,15 @@ def post_job(job, post: str, filename: str) -> str:
     if post not in POSTS:
         raise InputError(f"unknown post-processor '{post}'", None, "choose " + " or ".join(POSTS))
     processor = PathPostProcessor.PostProcessor.load(post)
-    text = processor.export(post_objects(job), filename, POST_ARGUMENTS)
+    chatter = io.StringIO()       # the posts print their progress to stdout
+    if os.path.exists(filename):
+        os.remove(filename)
+    with contextlib.redirect_stdout(chatter):
+        text = processor.export(post_objects(job), filename, POST_ARGUMENTS)
     if text is None:              # grbl writes the file and returns nothing
+        if not os.path.isfile(filename):
+            raise InputError(f"FreeCAD's {post} post wrote no program: {chatter.getvalue().strip()}",
+                             job.Label, "check the Job's operations for errors")
         with open(filename) as handle:
             text = handle.read()
     return text

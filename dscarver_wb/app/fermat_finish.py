@@ -11,6 +11,7 @@ axis, plunges from SafeHeight at the vertical feed, cuts one continuous run and 
 
 from __future__ import annotations
 
+import contextlib
 import json
 
 import FreeCAD
@@ -22,7 +23,7 @@ from ..core.kinematics import program_frame, setup_frame
 from ..core.mesh import surface_area
 from . import progress
 from .partmesh import mesh_from_object
-from .pathcompat import Path, PathOp
+from .pathcompat import Path, PathOp, PathUtils
 from .setups import placement
 from .toolbits import cutter_from_tool_controller
 
@@ -155,16 +156,17 @@ class ObjectFermatFinish(PathOp.ObjectOp):
         surface, part, axis, rotation, translation, a, c, kinematics = self.plan(obj)
         cutter = self.cutter(obj)
         self._check_tool(obj, cutter)
-        result = finish_surface(surface, axis, cutter, self.settings(obj), part=part, progress=progress.report)
+        result = finish_surface(surface, axis, cutter, self.settings(obj), part=part,
+                                progress=lambda stage, fraction: progress.report(f"{obj.Label}: {stage}", fraction))
         M, b, fixture_rotation, fixture_translation = program_frame(rotation, translation, a, c,
                                                                     kinematics, part.vertices)
         tips = result.locations.tips @ M.T + b
-        top = float((part.vertices @ M.T + b)[:, 2].max())
+        needed = _clear_height(part.vertices, M, b, fixture_rotation, fixture_translation, kinematics)
         clearance, safe = obj.ClearanceHeight.Value, obj.SafeHeight.Value
-        if clearance < top + 1.0:
-            raise InputError(f"ClearanceHeight {clearance:g} mm is below the part's top ({top:.3f} mm) "
-                             f"in this program's frame", obj.Label,
-                             f"set ClearanceHeight to at least {top + 5.0:.1f} mm")
+        if clearance < needed:
+            raise InputError(f"ClearanceHeight {clearance:g} mm is too low: the part reaches {needed:.3f} mm "
+                             + ("while the table turns" if kinematics == "xyzac-trt" else "in this program's frame"),
+                             obj.Label, f"set ClearanceHeight to at least {needed + 5.0:.1f} mm")
         if not tips[0, 2] < safe <= clearance:
             raise InputError(f"SafeHeight {safe:g} mm must lie between the entry point "
                              f"({tips[0, 2]:.3f} mm) and ClearanceHeight ({clearance:g} mm)", obj.Label,
@@ -244,7 +246,8 @@ def create(job, tool_controller, setups=None, patch: int = 1, surface=None, axis
                          "use one of: " + ", ".join(sorted(known)))
     document = job.Document
     obj = document.addObject("Path::FeaturePython", name)
-    obj.Proxy = ObjectFermatFinish(obj, name, job)
+    with _choosing(tool_controller):
+        obj.Proxy = ObjectFermatFinish(obj, name, job)
     obj.ToolController = tool_controller
     obj.Setups, obj.Patch, obj.Surface = setups, int(patch), surface
     obj.SurfaceAxis = FreeCAD.Vector(*map(float, axis))
@@ -255,12 +258,48 @@ def create(job, tool_controller, setups=None, patch: int = 1, surface=None, axis
     return obj
 
 
+class _Chooser:
+    """Stands in for FreeCAD's PathUtils.UserInput while an operation is created: with several
+    tool controllers in the document and no GUI, FreeCAD's own choice ends in an UnboundLocalError
+    (0.20); this picks the one asked for."""
+
+    def __init__(self, controller):
+        self.controller = controller
+
+    def selectedToolController(self):
+        return self.controller
+
+    def chooseToolController(self, controllers):
+        return self.controller
+
+
+@contextlib.contextmanager
+def _choosing(controller):
+    saved = getattr(PathUtils, "UserInput", None)
+    PathUtils.UserInput = _Chooser(controller)
+    try:
+        yield
+    finally:
+        PathUtils.UserInput = saved
+
+
 def set_default_heights(obj) -> None:
-    """ClearanceHeight 5 mm above the part's top in the program frame; SafeHeight 2 mm above the
+    """ClearanceHeight 5 mm above what clears the part (_clear_height); SafeHeight 2 mm above the
     highest point of the finished surface (the tip at the entry lies at or below it)."""
     surface, part, axis, rotation, translation, a, c, kinematics = obj.Proxy.plan(obj)
-    M, b, _, _ = program_frame(rotation, translation, a, c, kinematics, part.vertices)
-    top = float((part.vertices @ M.T + b)[:, 2].max())
+    M, b, fixture_rotation, fixture_translation = program_frame(rotation, translation, a, c, kinematics,
+                                                                part.vertices)
+    clearance = _clear_height(part.vertices, M, b, fixture_rotation, fixture_translation, kinematics) + 5.0
     patch_top = float((surface.vertices @ M.T + b)[:, 2].max())
-    obj.ClearanceHeight = top + 5.0
-    obj.SafeHeight = min(patch_top + APPROACH_MM, top + 5.0)
+    obj.ClearanceHeight = clearance
+    obj.SafeHeight = min(patch_top + APPROACH_MM, clearance)
+
+
+def _clear_height(V, M, b, fixture_rotation, fixture_translation, kinematics) -> float:
+    """The lowest tip height that clears the part: its top in the program frame; with a tilting
+    table the part's reach from the pivot, since the table turns between operations."""
+    top = float((V @ M.T + b)[:, 2].max())
+    if kinematics != "xyzac-trt":
+        return top
+    radius = float(np.linalg.norm(V @ fixture_rotation.T + fixture_translation, axis=1).max())
+    return max(top, radius)

@@ -42,7 +42,7 @@ class FinishSettings:
                                     # 0.2, 0.2, which rounds inner corners faster than attraction
                                     # refills them: 98.6% instead of 99.4% within 1.1 x target on
                                     # a flat square)
-    edge_ratio: float = 0.4         # refined edges (90%) at most this times the flat gap
+    edge_ratio: float = 0.4         # refined edges (3 in 4) at most this times the flat gap
     margin: float = 0.95            # gaps are shrunk by this (the authors' choice)
     point_spacing: float = 0.1      # mm between path points
     seed: int = 0
@@ -134,7 +134,7 @@ def _refine_patch(V, F, edge: float):
     curvature = principal_curvatures(V, F)
     attributes = np.hstack([V, curvature.normals, curvature.tensors.reshape(-1, 9)])
     lengths = edge_lengths(V, F)
-    levels = int(max(0, np.ceil(np.log2(np.percentile(lengths, 90) / edge)))) if len(F) else 0
+    levels = int(max(0, np.ceil(np.log2(np.percentile(lengths, 75) / edge)))) if len(F) else 0
     if len(F) * 4 ** levels > MAX_REFINED_FACES:
         raise InputError(f"the patch would need {len(F) * 4 ** levels:.3g} triangles at this scallop",
                          None, "finish smaller patches or accept a larger scallop height")

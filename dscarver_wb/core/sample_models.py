@@ -156,6 +156,59 @@ def tee(width: float = 30.0, stem: float = 10.0, height: float = 10.0, cap: floa
     return prism(profile, length, "tee")
 
 
+def plate(outline, holes=(), spacing: float = 0.5, name: str = "plate") -> TriMesh:
+    """A flat open surface (z = 0, normals +z) bounded by the polygon `outline` minus `holes`,
+    triangulated on a grid of the given spacing (Delaunay, boundary points included)."""
+    from matplotlib.path import Path as Polygon
+    from scipy.spatial import Delaunay
+
+    outline = np.asarray(outline, dtype=float)
+    polygons = [Polygon(outline)] + [Polygon(np.asarray(h, dtype=float)) for h in holes]
+
+    def boundary_points(poly):
+        pts = []
+        closed = np.vstack([poly, poly[:1]])
+        for a, b in zip(closed[:-1], closed[1:]):
+            n = max(1, int(np.ceil(np.linalg.norm(b - a) / spacing)))
+            pts.append(a + np.linspace(0, 1, n, endpoint=False)[:, None] * (b - a))
+        return np.vstack(pts)
+
+    lo, hi = outline.min(axis=0), outline.max(axis=0)
+    gx, gy = np.meshgrid(np.arange(lo[0], hi[0], spacing), np.arange(lo[1], hi[1], spacing * np.sqrt(0.75)))
+    gx = gx + (np.arange(gx.shape[0])[:, None] % 2) * spacing / 2          # a triangular lattice
+    grid = np.column_stack([gx.ravel(), gy.ravel()])
+    inside = polygons[0].contains_points(grid, radius=-spacing * 0.3)
+    for hole in polygons[1:]:
+        inside &= ~hole.contains_points(grid, radius=spacing * 0.3)
+    points = np.vstack([grid[inside]] + [boundary_points(np.asarray(p.vertices)) for p in polygons])
+    triangles = Delaunay(points).simplices
+    centres = points[triangles].mean(axis=1)
+    keep = polygons[0].contains_points(centres)
+    for hole in polygons[1:]:
+        keep &= ~hole.contains_points(centres)
+    F = triangles[keep]
+    V = np.column_stack([points, np.zeros(len(points))])
+    used, F = np.unique(F, return_inverse=True)
+    F = F.reshape(-1, 3)
+    a, b, c = V[used][F[:, 0]], V[used][F[:, 1]], V[used][F[:, 2]]
+    flip = np.cross(b - a, c - a)[:, 2] < 0
+    F[flip] = F[flip][:, [0, 2, 1]]
+    return TriMesh(V[used], F, name)
+
+
+def spherical_cap(sphere_radius: float = 10.0, rim_radius: float = 7.0, concave: bool = False,
+                  spacing: float = 0.4) -> TriMesh:
+    """An open cap of a sphere seen from above (normals up): the outside of the sphere (convex)
+    or the inside of a bowl (concave)."""
+    angle = np.linspace(0, 2 * np.pi, int(np.ceil(2 * np.pi * rim_radius / spacing)), endpoint=False)
+    disc = plate(np.column_stack([rim_radius * np.cos(angle), rim_radius * np.sin(angle)]),
+                 spacing=spacing, name="bowl" if concave else "cap")
+    V = disc.vertices.copy()
+    height = np.sqrt(sphere_radius ** 2 - V[:, 0] ** 2 - V[:, 1] ** 2)
+    V[:, 2] = sphere_radius - height if concave else height
+    return disc.with_arrays(vertices=V)
+
+
 MODELS = {
     "blob": (blob, "closed genus-0 freeform part with concave dents"),
     "ring": (ring, "closed genus-1 part, a torus of varying thickness"),

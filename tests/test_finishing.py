@@ -1,0 +1,188 @@
+"""Iso-scallop Fermat-spiral finishing on real geometry: pass spacing against the scallop formula,
+the simulated scallop against the target, one continuous cutting run on patches with holes and
+branches, and no location or move gouging the part."""
+
+import numpy as np
+import pytest
+
+from dscarver_wb.core import scallop
+from dscarver_wb.core.accessibility import AccessibilitySettings, analyse
+from dscarver_wb.core.cells import random_surface_points
+from dscarver_wb.core.cutter import Cutter
+from dscarver_wb.core.decomposition import decompose
+from dscarver_wb.core.errors import InputError
+from dscarver_wb.core.finishing import FinishSettings, finish_patch, finish_surface, patch_surface
+from dscarver_wb.core.mesh import barycentric_points, face_normals
+from dscarver_wb.core.sample_models import blob, icosphere, plate, spherical_cap
+from dscarver_wb.core.spatial import NearestPoints
+
+BALL = Cutter.ball_end(4.0)
+R = BALL.ball_radius
+SCALLOP = 0.05          # coarser than the paper's 0.02 to keep the tests quick; same code paths
+SQUARE = [(0, 0), (20, 0), (20, 20), (0, 20)]
+
+
+def circle(cx, cy, r, n=48):
+    t = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    return np.column_stack([cx + r * np.cos(t), cy + r * np.sin(t)])
+
+
+def crossings(points, axis: int, value: float) -> np.ndarray:
+    """Where the polyline crosses the plane coordinate[axis] = value (linear interpolation)."""
+    a, b = points[:-1], points[1:]
+    da, db = a[:, axis] - value, b[:, axis] - value
+    hit = (da < 0) != (db < 0)
+    t = da[hit] / (da[hit] - db[hit])
+    return a[hit] + t[:, None] * (b[hit] - a[hit])
+
+
+def pass_spacing(path, axis, value, along, lo, hi) -> np.ndarray:
+    """Distances between consecutive passes crossing a plane, between lo and hi along `along`."""
+    x = crossings(path, axis, value)
+    x = x[(x[:, along] > lo) & (x[:, along] < hi)]
+    x = x[np.argsort(x[:, along])]
+    return np.linalg.norm(np.diff(x, axis=0), axis=1)
+
+
+def simulated(surface, result, count=120_000, inset=None, target=SCALLOP):
+    V, F = surface.vertices, surface.faces
+    faces, bary = random_surface_points(V, F, count, np.random.default_rng(3))
+    points = barycentric_points(V, F, faces, bary)
+    if inset is not None:
+        points = points[inset(points)]
+        normals = np.tile([0.0, 0.0, 1.0], (len(points), 1)) if np.allclose(V[:, 2], 0) else None
+    else:
+        normals = face_normals(V, F)[faces]
+    if normals is None:
+        normals = face_normals(V, F)[NearestPoints(surface).nearest(points)[2]]
+    return scallop.residual(points, normals, result.locations.centres, R, target)
+
+
+def expected_gap(curvature):
+    return 0.95 * scallop.flat_gap(R, SCALLOP) / np.sqrt(1 + R * curvature)
+
+
+@pytest.fixture(scope="module")
+def flat():
+    surface = plate(SQUARE, spacing=0.6)
+    return surface, finish_surface(surface, [0, 0, 1], BALL, FinishSettings(scallop=SCALLOP))
+
+
+def test_flat_spacing_is_the_flat_gap_and_the_scallop_meets_the_target(flat):
+    surface, result = flat
+    assert result.cutting_runs == 1
+    spacing = pass_spacing(result.contacts, 1, 10.0, 0, 1.0, 6.0)
+    assert len(spacing) >= 5
+    assert np.median(spacing) == pytest.approx(expected_gap(0.0), rel=0.03)
+    # Away from the square's corners, which a ball can only round, the residual meets the target.
+    interior = simulated(surface, result, inset=lambda p: np.all((p[:, :2] > 1.5) & (p[:, :2] < 18.5), axis=1))
+    stats = interior.stats()
+    assert stats["within_1.1_target"] >= 0.97, stats
+    assert stats["p99"] <= 1.2 * SCALLOP, stats
+    assert interior.max_gouge < 1e-3
+    whole = simulated(surface, result).stats()
+    assert whole["within_1.1_target"] >= 0.95, whole
+
+
+def test_flat_path_is_one_continuous_run_on_the_surface(flat):
+    surface, result = flat
+    steps = np.linalg.norm(np.diff(result.contacts, axis=0), axis=1)
+    assert steps.max() <= 2.5 * FinishSettings().point_spacing
+    assert np.abs(result.contacts[:, 2]).max() < 1e-9
+    tips = result.locations.tips
+    assert np.allclose(tips[:, 2], 0.0, atol=1e-3)          # the ball rests on the plane
+    assert result.lifted_area == 0.0 and result.unmachinable_area == 0.0
+
+
+@pytest.mark.parametrize("concave", [False, True])
+def test_spacing_adapts_to_curvature_as_the_formula_says(concave):
+    r = 10.0
+    surface = spherical_cap(r, 7.0, concave=concave, spacing=0.5)
+    result = finish_surface(surface, [0, 0, 1], BALL, FinishSettings(scallop=SCALLOP))
+    assert result.cutting_runs == 1
+    k = -1.0 / r if concave else 1.0 / r
+    spacing = pass_spacing(result.contacts, 1, 0.0, 0, 1.0, 5.8)
+    assert len(spacing) >= 4
+    assert np.median(spacing) == pytest.approx(expected_gap(k), rel=0.05)
+    flat_gap = expected_gap(0.0)
+    assert (np.median(spacing) > 1.08 * flat_gap) if concave else (np.median(spacing) < 0.95 * flat_gap)
+    # And the scallop the ball leaves on the sphere stays at the target, not below or above it.
+    centre = lambda p: np.hypot(p[:, 0], p[:, 1]) < 5.5
+    stats = simulated(surface, result, inset=centre).stats()
+    assert stats["within_1.1_target"] >= 0.95, stats
+    assert stats["p50"] > 0.1 * SCALLOP, stats   # not wastefully dense either
+
+
+def test_a_patch_with_a_hole_is_one_continuous_run():
+    surface = plate(SQUARE, [circle(8, 10, 3.0)], spacing=0.6)
+    result = finish_surface(surface, [0, 0, 1], BALL, FinishSettings(scallop=SCALLOP))
+    assert result.cutting_runs == 1
+    steps = np.linalg.norm(np.diff(result.contacts, axis=0), axis=1)
+    assert steps.max() <= 2.5 * FinishSettings().point_spacing
+    # The path stays off the hole (the contact points are on the surface, none over the hole).
+    assert np.hypot(result.contacts[:, 0] - 8, result.contacts[:, 1] - 10).min() > 3.0
+    stats = simulated(surface, result).stats()
+    assert stats["within_1.1_target"] >= 0.93, stats
+
+
+def test_a_branching_patch_is_one_continuous_run():
+    # A U: the isolines split into two legs, each its own spiral, spliced into one path.
+    u = [(0, 0), (20, 0), (20, 20), (14, 20), (14, 6), (6, 6), (6, 20), (0, 20)]
+    surface = plate(u, spacing=0.6)
+    result = finish_surface(surface, [0, 0, 1], BALL, FinishSettings(scallop=SCALLOP))
+    assert result.branches >= 1 and result.chains >= 3
+    assert result.cutting_runs == 1
+    steps = np.linalg.norm(np.diff(result.contacts, axis=0), axis=1)
+    assert steps.max() <= 2.5 * FinishSettings().point_spacing
+    # Both legs are finished.
+    for leg_x in (3.0, 17.0):
+        near = np.abs(result.contacts[:, 0] - leg_x) < 1.0
+        assert (result.contacts[near, 1] > 16).any()
+    stats = simulated(surface, result).stats()
+    assert stats["within_1.1_target"] >= 0.93, stats
+
+
+@pytest.fixture(scope="module")
+def blob_decomposition():
+    part = blob(4)
+    acc = analyse(part, BALL, AccessibilitySettings(cell_count=500, direction_count=300, orientation_count=200))
+    return decompose(acc)
+
+
+def test_no_location_or_move_gouges_the_part(blob_decomposition):
+    dec = blob_decomposition
+    part = NearestPoints(dec.accessibility.mesh)
+    for k in range(len(dec.patches)):
+        result = finish_patch(dec, k, FinishSettings(scallop=0.1, refine_iterations=5))
+        assert result.cutting_runs == 1
+        centres = result.locations.centres
+        moves = np.vstack([centres, 0.25 * centres[1:] + 0.75 * centres[:-1], 0.5 * (centres[1:] + centres[:-1]),
+                           0.75 * centres[1:] + 0.25 * centres[:-1]])
+        assert part.nearest(moves)[0].min() >= R - 1e-3
+        assert result.locations.min_clearance >= -1e-3
+        # The tips follow from the centres and the patch's tool axis.
+        axis = dec.patches[k].axis
+        assert np.allclose(result.locations.tips, centres - R * axis)
+
+
+def test_a_finished_patch_reaches_its_own_surface(blob_decomposition):
+    dec = blob_decomposition
+    k = int(np.argmax([p.area for p in dec.patches]))
+    result = finish_patch(dec, k, FinishSettings(scallop=0.1, refine_iterations=5))
+    res = simulated(patch_surface(dec, k), result, count=60_000, target=0.1).stats()
+    assert res["within_1.1_target"] >= 0.9, res
+    assert res["max_gouge"] < 1e-3
+
+
+def test_bad_input_is_refused_with_a_clear_message():
+    surface = plate(SQUARE, spacing=2.0)
+    with pytest.raises(InputError, match="scallop height must be positive"):
+        finish_surface(surface, [0, 0, 1], BALL, FinishSettings(scallop=0.0))
+    with pytest.raises(InputError, match="not smaller than the ball radius"):
+        finish_surface(surface, [0, 0, 1], BALL, FinishSettings(scallop=3.0))
+    with pytest.raises(InputError, match="closed"):
+        finish_surface(icosphere(10.0, 2), [0, 0, 1], BALL)
+    with pytest.raises(InputError, match="no length"):
+        finish_surface(surface, [0, 0, 0], BALL)
+    with pytest.raises(InputError, match="unknown pattern"):
+        FinishSettings(pattern="zigzag")

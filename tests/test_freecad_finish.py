@@ -1,0 +1,222 @@
+"""`DSCarver Fermat Finish` in FreeCAD's CAM model: Jobs per setup, G-code from FreeCAD's own
+linuxcnc and grbl posts read back and checked against the setup sheet (frames, rotary moves only
+between cutting runs, one run per patch, the path reproduced, no gouge), and a saved document
+that reopens and recomputes to the same program.
+
+unittest classes, so that FreeCAD's own runner (freecadcmd -t TestDSCarver) runs them too."""
+
+import json
+import os
+import shutil
+import tempfile
+import unittest
+
+import numpy as np
+
+import FreeCAD
+
+from dscarver_wb.app import cam, fermat_finish
+from dscarver_wb.app.carve import CarveOptions, carve_document, finish_document, write_outputs
+from dscarver_wb.core import gcode
+from dscarver_wb.core.errors import DSCarverError
+from dscarver_wb.core.finishing import FinishSettings, finish_patch
+from dscarver_wb.core.kinematics import rotary_matrix
+from dscarver_wb.core.sample_models import blob, relief
+from dscarver_wb.core.spatial import NearestPoints
+
+QUICK = dict(HeatIterations=2, RefineIterations=5, PointSpacing=0.15)
+COARSE = dict(CellCount=400, DirectionCount=250, OrientationCount=150)
+SCALLOP = 0.15
+
+
+def options(**changes):
+    values = dict(scallop=SCALLOP, accessibility=dict(COARSE), finish=dict(QUICK))
+    values.update(changes)
+    return CarveOptions(**values)
+
+
+class CarvedBlob(unittest.TestCase):
+    """One carve of a small freeform part, shared by the tests of this class."""
+    kinematics = "xyzac-trt"
+    post = "linuxcnc"
+
+    @classmethod
+    def setUpClass(cls):
+        cls.folder = tempfile.mkdtemp(prefix="dscarver-carve-")
+        cls.part = blob(3)
+        cls.carving = carve_document(cls.part, options(kinematics=cls.kinematics, post=cls.post))
+        cls.report = write_outputs(cls.carving, cls.folder, "blob.stl")
+        with open(os.path.join(cls.folder, "blob-setups.json")) as handle:
+            cls.sheet = json.load(handle)
+
+    @classmethod
+    def tearDownClass(cls):
+        FreeCAD.closeDocument(cls.carving.document.Name)
+        shutil.rmtree(cls.folder, ignore_errors=True)
+
+    def program(self, setup):
+        with open(os.path.join(self.folder, setup["program"])) as handle:
+            return gcode.parse(handle.read())
+
+    def machine_points(self, setup, patch, model_points):
+        q = model_points @ np.asarray(setup["fixture"]["rotation"]).T + setup["fixture"]["translation"]
+        if self.sheet["kinematics"] == "xyzac-trt":
+            q = q @ rotary_matrix(patch["a"], patch["c"]).T
+        return q
+
+
+class TestCarveXYZAC(CarvedBlob):
+    def test_every_patch_is_an_operation_in_its_setups_job_with_one_cutting_run(self):
+        decomposition = self.carving.setups.Proxy.result(self.carving.setups)
+        self.assertEqual(len(self.carving.jobs), len(decomposition.setups))
+        ops = [op for _, _, ops in self.carving.jobs for op in ops]
+        self.assertEqual(len(ops), len(decomposition.patches))
+        for plan, job, job_ops in self.carving.jobs:
+            self.assertEqual([op.Name for op in job.Operations.Group], [op.Name for op in job_ops])
+            for op in job_ops:
+                self.assertNotIn("Invalid", op.State, op.getStatusString())
+                self.assertEqual(op.ToolController.Name, job.Tools.Group[0].Name)
+                self.assertEqual(op.CuttingRuns, 1)
+                self.assertGreater(op.PathLength.Value, 0)
+        self.assertEqual(self.report["cutting_runs"], len(ops))
+
+    def test_programs_parse_and_rotary_moves_stay_out_of_cutting_moves(self):
+        for setup in self.sheet["setups"]:
+            program = self.program(setup)
+            rotary = program.rotary_changes()
+            self.assertTrue(rotary.any())
+            self.assertTrue(np.all(program.motion[rotary] == 0), "A/C changes during a G1 move")
+            runs = program.cutting_runs()
+            self.assertEqual(len(runs), len(setup["patches"]))
+            # Each run is cut at the A/C of its patch, set before it.
+            for patch, run_start in zip(setup["patches"], np.flatnonzero(
+                    (program.motion == 1) & np.concatenate([[True], program.motion[:-1] == 0]))):
+                a, c = program.end[run_start, 3], program.end[run_start, 5]
+                self.assertAlmostEqual(a, patch["a"], places=2)
+                self.assertAlmostEqual(c, patch["c"], places=2)
+
+    def test_the_program_reproduces_the_planned_path_in_the_sheets_frames(self):
+        decomposition = self.carving.setups.Proxy.result(self.carving.setups)
+        settings = FinishSettings(scallop=SCALLOP, heat_iterations=2, refine_iterations=5, point_spacing=0.15)
+        surface = NearestPoints(self.part)
+        radius = self.sheet["tool"]["diameter"] / 2.0
+        for setup, (plan, job, ops) in zip(self.sheet["setups"], self.carving.jobs):
+            runs = self.program(setup).cutting_runs()
+            for patch, run, op in zip(setup["patches"], runs, ops):
+                planned = finish_patch(decomposition, op.Patch - 1, settings)
+                expected = self.machine_points(setup, patch, planned.locations.tips)
+                # The run: the plunge to the entry, the path, the retract.
+                self.assertLess(np.abs(run[1:-1] - expected).max(), 2e-3)
+                # Back in the model's frame, the ball centres stay R off the part.
+                turn = np.asarray(setup["fixture"]["rotation"])
+                if self.sheet["kinematics"] == "xyzac-trt":
+                    turn = rotary_matrix(patch["a"], patch["c"]) @ turn
+                tips = (run[1:-1] - self.machine_points(setup, patch, np.zeros((1, 3)))) @ turn
+                centres = tips + radius * np.asarray(patch["tool_axis"])
+                self.assertGreater(surface.nearest(centres)[0].min(), radius - 3e-3)
+                # The tool axis is the machine's +Z.
+                self.assertTrue(np.allclose(turn @ patch["tool_axis"], [0, 0, 1], atol=1e-9))
+
+    def test_the_setup_sheet_says_what_a_machinist_needs(self):
+        self.assertEqual(self.sheet["format"], "dscarver-setup-sheet/1")
+        self.assertEqual(self.sheet["tool"]["shape"], "ballend")
+        self.assertEqual(self.sheet["scallop_height"], SCALLOP)
+        total = sum(p["area_mm2"] for s in self.sheet["setups"] for p in s["patches"])
+        decomposition = self.carving.setups.Proxy.result(self.carving.setups)
+        self.assertAlmostEqual(total, sum(p.area for p in decomposition.patches), delta=1e-6 * total)
+        for setup in self.sheet["setups"]:
+            R = np.asarray(setup["fixture"]["rotation"])
+            self.assertTrue(np.allclose(R @ R.T, np.eye(3), atol=1e-9))
+            placed = self.part.vertices @ R.T + setup["fixture"]["translation"]
+            self.assertAlmostEqual(placed[:, 2].min(), 0.0, places=6)   # on the table
+        for name in ("blob-setups.json", "blob-report.json", "blob.FCStd"):
+            self.assertTrue(os.path.isfile(os.path.join(self.folder, name)))
+
+    def test_the_saved_document_reopens_and_recomputes_to_the_same_program(self):
+        path = os.path.join(self.folder, "reopened.FCStd")   # a copy: the original is still open
+        shutil.copyfile(os.path.join(self.folder, "blob.FCStd"), path)
+        document = FreeCAD.openDocument(path)
+        try:
+            ops = [o for o in document.Objects if isinstance(getattr(o, "Proxy", None),
+                                                           fermat_finish.ObjectFermatFinish)]
+            self.assertEqual(len(ops), self.report["patches"])
+            for op in ops:
+                op.touch()
+            document.recompute()
+            jobs = sorted((o for o in document.Objects if o.Name.startswith("Setup") and hasattr(o, "Operations")),
+                          key=lambda j: j.Name)
+            for k, job in enumerate(jobs):
+                again = cam.post_job(job, "linuxcnc", os.path.join(self.folder, f"again{k + 1}.nc"))
+                with open(os.path.join(self.folder, f"blob-setup{k + 1}.nc")) as handle:
+                    self.assertEqual(again, handle.read())
+        finally:
+            FreeCAD.closeDocument(document.Name)
+
+
+class TestCarveThreeAxisGrbl(CarvedBlob):
+    kinematics = "3-axis"
+    post = "grbl"
+
+    def test_three_axis_programs_have_no_rotary_words_and_one_run_per_patch(self):
+        self.assertEqual(self.sheet["kinematics"], "3-axis")
+        for setup in self.sheet["setups"]:
+            program = self.program(setup)
+            self.assertTrue(np.all(np.isnan(program.end[:, 3:])), "rotary words in a 3-axis program")
+            self.assertEqual(len(program.cutting_runs()), len(setup["patches"]))
+            turn = np.asarray(setup["fixture"]["rotation"])
+            for patch in setup["patches"]:
+                self.assertTrue(np.allclose(turn @ patch["tool_axis"], [0, 0, 1], atol=1e-9))
+                self.assertEqual((patch["a"], patch["c"]), (0.0, 0.0))
+
+
+class TestFinishOperationInput(unittest.TestCase):
+    def test_an_open_surface_is_finished_from_its_axis(self):
+        surface = relief(31)
+        carving = finish_document(surface, (0, 0, 1), options())
+        folder = tempfile.mkdtemp(prefix="dscarver-finish-")
+        try:
+            (plan, job, (op,)), = carving.jobs
+            self.assertNotIn("Invalid", op.State, op.getStatusString())
+            self.assertEqual(op.CuttingRuns, 1)
+            write_outputs(carving, folder, "relief.stl")
+            with open(os.path.join(folder, "relief-setup1.nc")) as handle:
+                program = gcode.parse(handle.read())
+            self.assertEqual(len(program.cutting_runs()), 1)
+            self.assertTrue(np.all(np.isnan(program.end[:, 3:])))
+        finally:
+            FreeCAD.closeDocument(carving.document.Name)
+            shutil.rmtree(folder, ignore_errors=True)
+
+    def test_a_flat_end_mill_and_a_zero_scallop_are_errors_on_the_object(self):
+        carving = finish_document(relief(21), (0, 0, 1), options())
+        try:
+            (plan, job, (op,)), = carving.jobs
+            op.ScallopHeight = 0.0
+            carving.document.recompute()
+            self.assertIn("Invalid", op.State)
+            self.assertIn("scallop height must be positive", op.getStatusString())
+            self.assertEqual(op.CuttingRuns, 0)
+            op.ScallopHeight = SCALLOP
+            from dscarver_wb.app.pathcompat import PathToolBit, PathToolController, tool_bit_folder
+
+            bit = PathToolBit.Factory.CreateFrom(os.path.join(tool_bit_folder(), "Bit", "5mm_Endmill.fctb"), "Flat")
+            flat = PathToolController.Create("TC flat", tool=bit, toolNumber=2)
+            job.Proxy.addToolController(flat)
+            op.ToolController = flat
+            carving.document.recompute()
+            self.assertIn("Invalid", op.State)
+            self.assertIn("not a ball-end mill", op.getStatusString())
+            op.ToolController = job.Tools.Group[0]
+            carving.document.recompute()
+            self.assertNotIn("Invalid", op.State, op.getStatusString())
+            self.assertEqual(op.CuttingRuns, 1)
+        finally:
+            FreeCAD.closeDocument(carving.document.Name)
+
+    def test_bad_carve_options_leave_no_document(self):
+        before = set(FreeCAD.listDocuments())
+        with self.assertRaises(DSCarverError):
+            carve_document(blob(2), options(kinematics="5-axis"))
+        with self.assertRaises(DSCarverError):
+            finish_document(relief(21), (0, 0, 0), options())
+        self.assertEqual(set(FreeCAD.listDocuments()), before)
