@@ -61,6 +61,8 @@ demo: setup
 	$(VENV)/bin/dscarver accessibility $(DEMO_OUT)/blob.stl --png $(DEMO_OUT)/blob-accessibility.png
 	$(VENV)/bin/dscarver setups $(DEMO_OUT)/blob.stl --png $(DEMO_OUT)/blob-setups.png \
 	    --save $(DEMO_OUT)/blob-setups.FCStd
+	$(VENV)/bin/dscarver carve $(DEMO_OUT)/blob.stl --scallop 0.02 --post linuxcnc --out $(DEMO_OUT)/carve
+	@echo "demo: programs, setup sheet, report and document in $(DEMO_OUT)/carve"
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

@@ -316,7 +316,8 @@ def _carve_options(args):
               "PointSpacing": args.point_spacing}
     return CarveOptions(cutter_diameter=args.ball_diameter, flute_length=args.flute_length,
                         shank_diameter=args.shank_diameter, scallop=args.scallop, post=args.post,
-                        kinematics=args.kinematics, feed=args.feed, spindle=args.spindle, finish=finish)
+                        kinematics=getattr(args, "kinematics", "3-axis"), feed=args.feed, spindle=args.spindle,
+                        finish=finish)
 
 
 def _print_outputs(report: dict, out_dir: str, stem: str) -> None:

@@ -148,3 +148,66 @@ def test_setups_of_an_open_relief_is_one_setup_one_patch(tmp_path):
     result = run("setups", part, "--open", "--cells", 400, "--directions", 300, "--orientations", 100)
     assert result.returncode == 0, result.stderr
     assert "1 setup, 1 patch " in result.stdout
+
+
+QUICK_CARVE = ["--cells", 400, "--directions", 250, "--orientations", 150, "--scallop", 0.15,
+               "--heat-iterations", 2, "--refine-iterations", 5, "--point-spacing", 0.15]
+
+
+def test_carve_writes_programs_sheet_report_and_document(tmp_path):
+    model = tmp_path / "tee.stl"
+    assert run("sample-model", "tee", model).returncode == 0
+    out = tmp_path / "out"
+    result = run("carve", model, *QUICK_CARVE, "--post", "grbl", "--out", out)
+    assert result.returncode == 0, result.stderr
+    assert "Traceback" not in result.stderr
+    sheet = json.loads((out / "tee-setups.json").read_text())
+    report = json.loads((out / "tee-report.json").read_text())
+    assert sheet["format"] == "dscarver-setup-sheet/1" and sheet["kinematics"] == "xyzac-trt"
+    assert sheet["tool"] == {"shape": "ballend", "diameter": 4.0, "flute_length": 8.0, "shank_diameter": 4.0}
+    assert len(sheet["setups"]) == report["setups"] == 2
+    for k, setup in enumerate(sheet["setups"], start=1):
+        assert setup["program"] == f"tee-setup{k}.nc" and (out / setup["program"]).is_file()
+    assert report["cutting_runs"] == report["patches"] == sum(len(s["patches"]) for s in sheet["setups"])
+    assert (out / "tee.FCStd").is_file()
+    # One progress line per stage on stderr, the summary on stdout.
+    assert "dscarver: setup cover ..." in result.stderr and "post-processing Setup2 (grbl)" in result.stderr
+    assert "2 programs" in result.stdout and "wrote" in result.stdout
+
+
+def test_carve_three_axis_gives_a_setup_per_tool_axis(tmp_path):
+    model = tmp_path / "tee.stl"
+    run("sample-model", "tee", model)
+    result = run("carve", model, *QUICK_CARVE, "--kinematics", "3-axis", "--out", tmp_path)
+    assert result.returncode == 0, result.stderr
+    sheet = json.loads((tmp_path / "tee-setups.json").read_text())
+    assert sheet["kinematics"] == "3-axis"
+    axes = [tuple(np.round(p["tool_axis"], 6)) for s in sheet["setups"] for p in s["patches"]]
+    assert len(sheet["setups"]) == len(set(axes))
+    text = (tmp_path / "tee-setup1.nc").read_text()
+    assert " A" not in text and " C" not in text.replace("(", " (")
+
+
+def test_finish_an_open_relief_from_one_axis(tmp_path):
+    relief = tmp_path / "relief.stl"
+    run("sample-model", "relief", relief)
+    result = run("finish", relief, "--axis", "0,0,1", "--scallop", 0.2, "--refine-iterations", 5,
+                 "--point-spacing", 0.2, "--out", tmp_path)
+    assert result.returncode == 0, result.stderr
+    sheet = json.loads((tmp_path / "relief-setups.json").read_text())
+    assert sheet["kinematics"] == "3-axis" and len(sheet["setups"]) == 1
+    assert sheet["setups"][0]["patches"][0]["tool_axis"] == [0.0, 0.0, 1.0]
+    assert (tmp_path / "relief-setup1.nc").is_file()
+
+
+@pytest.mark.parametrize("arguments, message", [
+    (["--axis", "0,0"], "--axis takes three numbers"),
+    (["--axis", "0,0,0"], "tool axis must be three numbers, not all zero"),
+    (["--axis", "0,0,1", "--scallop", "0"], "scallop height must be positive"),
+])
+def test_finish_bad_input_exits_2_with_the_problem(tmp_path, arguments, message):
+    relief = tmp_path / "relief.stl"
+    run("sample-model", "relief", relief)
+    result = run("finish", relief, *arguments, "--out", tmp_path)
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert message in result.stderr and "Traceback" not in result.stderr

@@ -186,3 +186,20 @@ def test_bad_input_is_refused_with_a_clear_message():
         finish_surface(surface, [0, 0, 0], BALL)
     with pytest.raises(InputError, match="unknown pattern"):
         FinishSettings(pattern="zigzag")
+
+
+def test_the_flat_field_is_the_distance_to_the_boundary_everywhere():
+    # The passes deep inside a patch are as far apart as those near its rim: the field keeps
+    # growing at the flat rate right to the middle of a 30 mm disc.
+    from dscarver_wb.core import heat
+    from dscarver_wb.core.finishing import _refine_patch
+    from dscarver_wb.core.topology import edge_table
+
+    disc = plate(circle(0, 0, 15.0, 120), spacing=0.7)
+    V, F, normals, tensors, _ = _refine_patch(disc.vertices, disc.faces, 0.3)
+    table = edge_table(F)
+    field = heat.scallop_field(V, F, np.unique(table.edges[table.boundary]), normals, tensors, R, SCALLOP, 1)
+    distance = 15.0 - np.hypot(V[:, 0], V[:, 1])
+    inner = distance > 1.0
+    assert np.abs(field.phi[inner] - distance[inner]).max() < 0.03 * 15.0
+    assert field.phi.max() == pytest.approx(15.0, rel=0.03)

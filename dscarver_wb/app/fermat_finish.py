@@ -22,7 +22,7 @@ from ..core.finishing import FinishSettings, finish_surface, patch_surface
 from ..core.kinematics import program_frame, setup_frame
 from ..core.mesh import surface_area
 from . import progress
-from .partmesh import mesh_from_object
+from .partmesh import mesh_from_object, mesh_from_shape
 from .pathcompat import Path, PathOp, PathUtils
 from .setups import placement
 from .toolbits import cutter_from_tool_controller
@@ -35,8 +35,9 @@ APPROACH_MM = 2.0      # SafeHeight above the entry point by default
 INPUTS = [
     ("App::PropertyLink", "Setups", "Patch", "The DSCarver Setups object whose patch this finishes", None),
     ("App::PropertyInteger", "Patch", "Patch", "Number of the patch (1 = first) in the Setups object", 1),
-    ("App::PropertyLink", "Surface", "Patch",
-     "Instead of a patch: an open surface (Mesh::Feature or Part faces) to finish along SurfaceAxis", None),
+    ("App::PropertyLinkSub", "Surface", "Patch",
+     "Instead of a patch: an open surface to finish along SurfaceAxis: a Mesh::Feature, or faces "
+     "of a Part shape (all of them when none are picked)", None),
     ("App::PropertyVector", "SurfaceAxis", "Patch",
      "Tool axis (tip to spindle) for the Surface, in document coordinates", FreeCAD.Vector(0, 0, 1)),
     ("App::PropertyEnumeration", "Pattern", "Finish", "Tool path pattern", None),
@@ -117,7 +118,7 @@ class ObjectFermatFinish(PathOp.ObjectOp):
         model coordinates."""
         kinematics = obj.Kinematics.lower()
         if obj.Surface is not None:
-            surface = mesh_from_object(obj.Surface)
+            surface = surface_mesh(obj.Surface)
             axis = np.array([obj.SurfaceAxis.x, obj.SurfaceAxis.y, obj.SurfaceAxis.z], dtype=float)
             if not np.linalg.norm(axis) > 0:
                 raise InputError("SurfaceAxis has no length", obj.Label, "give the tool axis, e.g. (0, 0, 1)")
@@ -175,7 +176,7 @@ class ObjectFermatFinish(PathOp.ObjectOp):
         self._store(obj, result, a, c, kinematics, fixture_rotation, fixture_translation, len(surface.faces))
 
     def _check_tool(self, obj, cutter):
-        if obj.Surface is None and obj.Setups is not None:
+        if not obj.Surface and obj.Setups is not None:
             analysed = obj.Setups.Proxy.result(obj.Setups).accessibility.cutter
             if abs(analysed.ball_radius - cutter.ball_radius) > 1e-6:
                 raise InputError(f"the tool controller's {cutter.diameter:g} mm ball is not the "
@@ -249,13 +250,28 @@ def create(job, tool_controller, setups=None, patch: int = 1, surface=None, axis
     with _choosing(tool_controller):
         obj.Proxy = ObjectFermatFinish(obj, name, job)
     obj.ToolController = tool_controller
-    obj.Setups, obj.Patch, obj.Surface = setups, int(patch), surface
+    obj.Setups, obj.Patch = setups, int(patch)
+    obj.Surface = surface if surface is None or isinstance(surface, tuple) else (surface, [])
     obj.SurfaceAxis = FreeCAD.Vector(*map(float, axis))
     for key, value in values.items():
         setattr(obj, key, value)
-    obj.Label = f"Fermat finish patch {patch}" if surface is None else f"Fermat finish {surface.Label}"
+    obj.Label = f"Fermat finish patch {patch}" if surface is None else f"Fermat finish {obj.Surface[0].Label}"
     set_default_heights(obj)
     return obj
+
+
+def surface_mesh(link):
+    """The mesh of a Surface link (object, [sub-element names]): picked faces of a Part shape,
+    or the whole object."""
+    obj, names = link
+    faces = [n for n in (names or []) if n.startswith("Face")]
+    if not faces:
+        return mesh_from_object(obj)
+    import Part
+
+    shape = obj.Shape
+    picked = Part.makeCompound([shape.getElement(n) for n in faces])
+    return mesh_from_shape(picked, f"{obj.Label} {', '.join(faces)}")
 
 
 class _Chooser:

@@ -18,6 +18,14 @@ Pipeline order of the modules:
     heightfield height-field regions with the cutter's girth
     kinematics  setup frames and A/C positions of a 3+2 machine
     decomposition  the fewest setups and their machinable patches
+    scallop     pass gap from the scallop target and curvature; simulated residual of a path
+    heat        the iso-scallop distance field (nonhomogeneous heat method)
+    isolines    its level loops (marching triangles)
+    fermat      one connected Fermat spiral through the loops
+    pathrefine  smoothing, attraction and repulsion of the path on the surface
+    cutterlocation  ball centres and tips, gouge- and collision-free
+    finishing   the patch pipeline: refine, field, spiral, refinement, cutter locations
+    gcode       reading programs back (moves, rotary words, cutting runs)
     sample_models  built-in freeform parts for demos and offline tests
 
 Nothing here imports FreeCAD.

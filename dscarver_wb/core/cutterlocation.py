@@ -4,8 +4,8 @@ A contact point p with unit normal n puts the ball's centre at c = p + R n and t
 c - R a (a: the tool axis, tip to spindle). On a faceted part that ideal centre can sit a little
 inside the surface (concave folds, facets) or float above it: every centre is moved along the axis
 to exactly R from the part (drop-cutter contact, as FreeCAD's 3D Surface does with OpenCAMLib).
-Between consecutive locations the straight move is sampled; where a sample comes closer than R
-the sample becomes a location of its own, moved out the same way. The shank and holder are
+Between consecutive locations the straight move is sampled every 0.03 mm; where a sample comes
+closer than R the samples become locations of their own, moved out the same way. The shank and holder are
 checked by rays (the accessibility probe); a location where they would touch is lifted along the
 axis until they are free. How far each location ended above its ideal centre is kept: lifts beyond
 the tolerance are reported (material left), never hidden.
@@ -24,6 +24,7 @@ from .spatial import NearestPoints, RayScene
 
 CONTACT_TOLERANCE = 1e-4    # mm: how exactly a centre is put at R from the part
 ROUNDS = 8
+MOVE_SAMPLE = 0.03        # mm between checked points of a straight move
 
 
 @dataclass(frozen=True)
@@ -41,7 +42,7 @@ class CutterLocations:
 
 
 def _to_contact(surface: NearestPoints, centres: np.ndarray, axis: np.ndarray, radius: float,
-                only_up: bool = False) -> np.ndarray:
+                escape: float, only_up: bool = False) -> np.ndarray:
     """Move centres along `axis` until they are R from the part (Newton steps on the distance)."""
     c = centres.copy()
     for _ in range(ROUNDS):
@@ -67,7 +68,42 @@ def _to_contact(surface: NearestPoints, centres: np.ndarray, axis: np.ndarray, r
             short = radius - d > CONTACT_TOLERANCE
             if not short.any():
                 break
+        # Still short: the part overhangs the point along this axis (a fold the accessibility
+        # probes stepped over). Climb in doubling steps to the first height that clears it (at
+        # worst above the whole part); the moves to and from it are made safe like any other,
+        # and the lift is reported.
+        _climb(surface, c, np.flatnonzero(short), axis, radius, escape)
     return c
+
+
+def _climb(surface, centres, index, axis, radius, escape) -> None:
+    """Lift centres[index] (in place) to about the lowest height along the axis at which the ball
+    clears the part: doubling steps, then bisection, so neighbours end at consistent heights."""
+    _lowest_lift(centres, index, axis, escape,
+                 lambda points: radius - surface.nearest(points)[0] <= CONTACT_TOLERANCE)
+
+
+def _lowest_lift(centres, index, axis, escape, clear, bisections: int = 6) -> None:
+    low = np.zeros(len(index))
+    high = np.full(len(index), np.nan)
+    step = 0.05
+    todo = np.arange(len(index))
+    while len(todo) and step < escape:
+        ok = clear(centres[index[todo]] + step * axis)
+        high[todo[ok]] = step
+        low[todo[~ok]] = step
+        todo = todo[~ok]
+        step *= 2.0
+    high[todo] = escape
+    found = np.flatnonzero(high < escape)
+    for _ in range(bisections):
+        if not len(found):
+            break
+        middle = 0.5 * (low[found] + high[found])
+        ok = clear(centres[index[found]] + middle[:, None] * axis)
+        high[found[ok]] = middle[ok]
+        low[found[~ok]] = middle[~ok]
+    centres[index] += high[:, None] * axis
 
 
 def locate(contacts: np.ndarray, normals: np.ndarray, axis, cutter: Cutter, surface: NearestPoints,
@@ -76,44 +112,71 @@ def locate(contacts: np.ndarray, normals: np.ndarray, axis, cutter: Cutter, surf
     axis = axis / np.linalg.norm(axis)
     R = cutter.ball_radius
     ideal = contacts + R * normals
-    centres = _to_contact(surface, ideal, axis, R)
-    inserted = np.zeros(len(centres), dtype=bool)
-    ideal_all = ideal
-    # Moves between locations: insert clear points where a straight move would cut in.
-    for _ in range(4):
-        mids = 0.5 * (centres[1:] + centres[:-1])
-        d = surface.nearest(mids)[0]
-        bad = np.flatnonzero(R - d > CONTACT_TOLERANCE)
-        if not len(bad):
-            break
-        fixed = _to_contact(surface, mids[bad], axis, R, only_up=True)
-        ideal_mid = 0.5 * (ideal_all[1:] + ideal_all[:-1])[bad]
-        centres = np.insert(centres, bad + 1, fixed, axis=0)
-        ideal_all = np.insert(ideal_all, bad + 1, ideal_mid, axis=0)
-        inserted = np.insert(inserted, bad + 1, True)
-    # Shank and holder: lift until free.
     probe = CutterProbe(scene, cutter, clearance)
-    axes = np.broadcast_to(axis, centres.shape)
-    e1, e2 = perpendicular_frames(axis[None, :])
-    e1, e2 = np.broadcast_to(e1[0], centres.shape), np.broadcast_to(e2[0], centres.shape)
-    lifted = 0
-    blocked = np.flatnonzero(~_free(probe, centres, axes, e1, e2, R))
+    e1, e2 = (f[0] for f in perpendicular_frames(axis[None, :]))
     lo, hi = surface.mesh.vertices.min(axis=0), surface.mesh.vertices.max(axis=0)
     escape = float(np.linalg.norm(hi - lo)) + 2 * R   # a lift past the whole part always frees
-    step = 0.05
-    while len(blocked) and step < escape:
-        lifted_once = centres[blocked] + step * axis
-        ok = _free(probe, lifted_once, axes[blocked], e1[blocked], e2[blocked], R)
-        centres[blocked[ok]] = lifted_once[ok]
-        lifted += int(ok.sum())
-        blocked = blocked[~ok]
-        step *= 2.0
-    centres[blocked] += escape * axis                 # nothing frees it: out of the part's way
-    lifted += len(blocked)
+    centres = _to_contact(surface, ideal, axis, R, escape)
+    lifted = _lift_free(probe, centres, axis, e1, e2, R, escape)
+    _clear_balls(surface, centres, axis, R, escape)
+    inserted = np.zeros(len(centres), dtype=bool)
+    ideal_all = ideal
+    # Moves between locations (after any lift): each straight move is sampled at most
+    # MOVE_SAMPLE apart; a move that would cut in is replaced by its samples as locations, each
+    # moved out along the axis where it cuts (and freed of the shank), until every move is clear.
+    for _ in range(40):
+        owner, t, samples = _move_samples(centres)
+        d = surface.nearest(samples)[0]
+        cut = R - d > CONTACT_TOLERANCE
+        if not cut.any():
+            break
+        # Every sample of a move that cuts (in move order, then along the move): the move becomes
+        # steps of MOVE_SAMPLE, each raised only where it would cut.
+        pick = np.flatnonzero(np.isin(owner, np.unique(owner[cut])))
+        fixed = _to_contact(surface, samples[pick], axis, R, escape, only_up=True)
+        lifted += _lift_free(probe, fixed, axis, e1, e2, R, escape)
+        _clear_balls(surface, fixed, axis, R, escape)
+        move, fraction = owner[pick], t[pick][:, None]
+        ideal_cut = (1 - fraction) * ideal_all[move] + fraction * ideal_all[move + 1]
+        centres = np.insert(centres, move + 1, fixed, axis=0)
+        ideal_all = np.insert(ideal_all, move + 1, ideal_cut, axis=0)
+        inserted = np.insert(inserted, move + 1, True)
     lift = (centres - ideal_all) @ axis
-    samples = np.vstack([centres, 0.5 * (centres[1:] + centres[:-1])])
+    samples = np.vstack([centres, _move_samples(centres)[2]])
     margin = float((surface.nearest(samples)[0] - R).min()) if len(samples) else 0.0
     return CutterLocations(centres, centres - R * axis, lift, inserted, lifted, margin)
+
+
+def _clear_balls(surface, centres, axis, radius, escape) -> None:
+    """A lift along the axis can carry the ball into an overhang: such centres go clear of the
+    whole part (in place)."""
+    if len(centres):
+        short = radius - surface.nearest(centres)[0] > CONTACT_TOLERANCE
+        _climb(surface, centres, np.flatnonzero(short), axis, radius, escape)
+
+
+def _move_samples(centres: np.ndarray):
+    """(move index, fraction, point) of samples inside each move, at most MOVE_SAMPLE apart."""
+    steps = np.diff(centres, axis=0)
+    counts = np.maximum(1, np.ceil(np.linalg.norm(steps, axis=1) / MOVE_SAMPLE).astype(int))
+    owner = np.repeat(np.arange(len(steps)), counts)
+    first = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    t = (np.arange(len(owner)) - first[owner] + 0.5) / counts[owner]
+    return owner, t, centres[owner] + t[:, None] * steps[owner]
+
+
+def _lift_free(probe, centres, axis, e1, e2, radius, escape) -> int:
+    """Lift (in place) the centres whose shank or holder would touch the part to about the lowest
+    height along the axis where they are free; returns how many were lifted."""
+    shape = centres.shape
+    axes, f1, f2 = (np.broadcast_to(v, shape) for v in (axis, e1, e2))
+    blocked = np.flatnonzero(~_free(probe, centres, axes, f1, f2, radius))
+    if len(blocked):
+        _lowest_lift(centres, blocked, axis, escape,
+                     lambda points: _free(probe, points, np.broadcast_to(axis, points.shape),
+                                          np.broadcast_to(e1, points.shape),
+                                          np.broadcast_to(e2, points.shape), radius))
+    return len(blocked)
 
 
 def _free(probe: CutterProbe, centres, axes, e1, e2, radius) -> np.ndarray:

@@ -9,8 +9,7 @@ The direction is unknown until phi is, so it is iterated (the paper: 2 to 4 roun
    (M_rho + t K) u = M_rho 1_boundary with t = (mean edge * mean rho)^2;
 2. X = -rho grad u / |grad u| per face, then K phi = div X with phi = 0 on the boundary;
 3. the curvature along grad phi gives the next rho (first round: rho = 1, plain geodesic distance).
-The Dirichlet Poisson matrix is factored once; the heat systems, which change every round, are
-solved by preconditioned conjugate gradients.
+The Dirichlet Poisson matrix is factored once, the heat matrix once per round (it changes).
 """
 
 from __future__ import annotations
@@ -20,7 +19,7 @@ from dataclasses import dataclass
 import igl
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.linalg import LinearOperator, cg, splu
+from scipy.sparse.linalg import splu
 
 from .curvature import normal_curvature
 from .errors import InputError
@@ -46,17 +45,12 @@ def _factor(matrix: sp.spmatrix):
                 options={"SymmetricMode": True})
 
 
-def _heat(mass: np.ndarray, t: float, K: sp.spmatrix, rhs: np.ndarray, guess) -> np.ndarray:
-    """(diag(mass) + t K) u = rhs. A short diffusion is well conditioned: Jacobi-preconditioned
-    conjugate gradients converge in tens of iterations, far below a factorisation's cost, and the
-    matrix changes every round anyway."""
-    A = sp.csr_matrix(sp.diags(mass) + t * K)
-    inverse_diagonal = 1.0 / A.diagonal()
-    preconditioner = LinearOperator(A.shape, matvec=lambda x: inverse_diagonal * x)
-    u, info = cg(A, rhs, x0=guess, tol=1e-10, atol=0.0, maxiter=2000, M=preconditioner)
-    if info != 0:
-        u = _factor(A).solve(rhs)
-    return u
+def _heat(mass: np.ndarray, t: float, K: sp.spmatrix, rhs: np.ndarray) -> np.ndarray:
+    """(diag(mass) + t K) u = rhs by a direct factorisation. Far from the boundary u falls to
+    exp(-d / sqrt(t)), far below 1e-16 of its peak: an iterative solver's absolute tolerance turns
+    those values (and the directions taken from them) into noise beyond a few mm, while a
+    triangular factorisation of this M-matrix keeps them accurate to their own size."""
+    return _factor(sp.diags(mass) + t * K).solve(rhs)
 
 
 def _vertex_directions(V, F, G, phi, areas) -> np.ndarray:
@@ -102,7 +96,7 @@ def scallop_field(V: np.ndarray, F: np.ndarray, boundary: np.ndarray, normals: n
     source[boundary] = 1.0
     flat = gap(radius, height, np.zeros(1))[0][0] * margin
     rho = np.ones(n)
-    phi = u = None
+    phi = None
     g = np.full(n, flat)
     fits = np.ones(n, dtype=bool)
     k_across = np.zeros(n)
@@ -110,7 +104,7 @@ def scallop_field(V: np.ndarray, F: np.ndarray, boundary: np.ndarray, normals: n
     for round_ in range(iterations + 1):
         t = (mean_edge * float(rho.mean())) ** 2
         Mr = M * rho ** 2
-        u = _heat(Mr, t, K, Mr * source, u)
+        u = _heat(Mr, t, K, Mr * source)
         grad_u = (G @ u).reshape(3, -1).T
         norm = np.linalg.norm(grad_u, axis=1, keepdims=True)
         X = -np.divide(grad_u, norm, out=np.zeros_like(grad_u), where=norm > 0)

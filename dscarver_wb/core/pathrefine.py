@@ -82,40 +82,47 @@ def _repulsion(x, s, g, tree, g_max):
     return term, narrowest
 
 
+MAX_ANCHOR_CANDIDATES = 20_000
+
+
 def _anchors(samples, g_samples, tree):
+    """Centres of empty circles wider than g/2, greedily by decreasing radius, at least g apart:
+    (points, radii, gaps, widest diameter / gap over all samples)."""
     r, _ = tree.query(samples)
+    widest = float(2 * np.max(r / g_samples, initial=0))
     wide = np.flatnonzero(r > g_samples / 2.0)
     if not len(wide):
-        return np.zeros((0, 3)), np.zeros(0), np.zeros(0), float(2 * np.max(r / g_samples, initial=0))
-    order = wide[np.argsort(-r[wide])]
-    chosen = []
-    taken = cKDTree(samples[order])
+        return np.zeros((0, 3)), np.zeros(0), np.zeros(0), widest
+    order = wide[np.argsort(-r[wide])][:MAX_ANCHOR_CANDIDATES]
+    neighbours = cKDTree(samples[order]).query_ball_point(samples[order], g_samples[order])
     blocked = np.zeros(len(order), dtype=bool)
-    for rank, index in enumerate(order):
-        if blocked[rank]:
-            continue
-        chosen.append(index)
-        for other in taken.query_ball_point(samples[index], g_samples[index]):
-            blocked[other] = True
-    chosen = np.asarray(chosen)
-    return samples[chosen], r[chosen], g_samples[chosen], float(2 * np.max(r / g_samples))
+    chosen = []
+    for rank in range(len(order)):
+        if not blocked[rank]:
+            chosen.append(rank)
+            blocked[neighbours[rank]] = True
+    index = order[np.asarray(chosen)]
+    return samples[index], r[index], g_samples[index], widest
 
 
 def _attraction(x, tree, anchors, radii, gaps):
     term = np.zeros_like(x)
     if not len(anchors):
         return term
-    weight_sum = np.zeros(len(x))
-    for q, r, g in zip(anchors, radii, gaps):
-        near = tree.query_ball_point(q, 1.5 * g)
-        if not near:
-            continue
-        near = np.asarray(near)
-        d = np.linalg.norm(x[near] - q, axis=1)
-        w = (r - g / 2.0) / (d - r + EPS + 1e-3 * g)
-        term[near] += w[:, None] * (1.0 - (g / 2.0) / r) * (q - x[near])
-        weight_sum[near] += w
-    return term / np.maximum(weight_sum, EPS)[:, None]
+    near = tree.query_ball_point(anchors, 1.5 * gaps)
+    counts = np.fromiter((len(n) for n in near), dtype=np.int64, count=len(near))
+    if not counts.sum():
+        return term
+    anchor = np.repeat(np.arange(len(anchors)), counts)
+    point = np.concatenate([np.asarray(n, dtype=np.int64) for n in near if len(n)])
+    q, r, g = anchors[anchor], radii[anchor], gaps[anchor]
+    d = np.linalg.norm(x[point] - q, axis=1)
+    w = (r - g / 2.0) / (d - r + EPS + 1e-3 * g)
+    pull = (w * (1.0 - (g / 2.0) / r))[:, None] * (q - x[point])
+    total = np.bincount(point, weights=w, minlength=len(x))
+    for k in range(3):
+        term[:, k] = np.bincount(point, weights=pull[:, k], minlength=len(x))
+    return term / np.maximum(total, EPS)[:, None]
 
 
 def refine(points: np.ndarray, project, gap_at, samples: np.ndarray, iterations: int = 40,

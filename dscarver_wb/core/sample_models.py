@@ -186,6 +186,10 @@ def plate(outline, holes=(), spacing: float = 0.5, name: str = "plate") -> TriMe
     keep = polygons[0].contains_points(centres)
     for hole in polygons[1:]:
         keep &= ~hole.contains_points(centres)
+    # Collinear boundary points leave zero-area slivers along straight edges of the outline.
+    a, b, c = (points[triangles[:, k]] for k in range(3))
+    area = 0.5 * np.abs((b - a)[:, 0] * (c - a)[:, 1] - (b - a)[:, 1] * (c - a)[:, 0])
+    keep &= area > 1e-6 * spacing ** 2
     F = triangles[keep]
     V = np.column_stack([points, np.zeros(len(points))])
     used, F = np.unique(F, return_inverse=True)
