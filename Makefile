@@ -10,6 +10,7 @@ PY := $(VENV)/bin/python
 # Built wheels of source-only packages (openmesh takes minutes to compile), kept across clones.
 WHEELHOUSE ?= $(HOME)/.cache/dscarver/wheels
 APT_PACKAGES := freecad-python3 python3-numpy python3-scipy python3-matplotlib libopenblas0-pthread \
+                libsuitesparse-dev \
                 python3-venv python3-dev \
                 cmake g++ make xvfb xauth
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)

@@ -10,6 +10,7 @@ from dscarver_wb.core.accessibility import AccessibilitySettings, analyse
 from dscarver_wb.core.cells import random_surface_points
 from dscarver_wb.core.cutter import Cutter
 from dscarver_wb.core.decomposition import decompose
+from dscarver_wb.core.cutterlocation import MOVE_TOLERANCE
 from dscarver_wb.core.errors import InputError
 from dscarver_wb.core.finishing import FinishSettings, finish_patch, finish_surface, patch_surface
 from dscarver_wb.core.mesh import barycentric_points, face_normals
@@ -158,8 +159,10 @@ def test_no_location_or_move_gouges_the_part(blob_decomposition):
         centres = result.locations.centres
         moves = np.vstack([centres, 0.25 * centres[1:] + 0.75 * centres[:-1], 0.5 * (centres[1:] + centres[:-1]),
                            0.75 * centres[1:] + 0.25 * centres[:-1]])
-        assert part.nearest(moves)[0].min() >= R - 1e-3
-        assert result.locations.min_clearance >= -1e-3
+        # Locations touch at R; straight moves dip at most MOVE_TOLERANCE (2 microns) below it.
+        assert part.nearest(centres)[0].min() >= R - 2e-4
+        assert part.nearest(moves)[0].min() >= R - MOVE_TOLERANCE - 1e-5
+        assert result.locations.min_clearance >= -MOVE_TOLERANCE - 1e-5
         # The tips follow from the centres and the patch's tool axis.
         axis = dec.patches[k].axis
         assert np.allclose(result.locations.tips, centres - R * axis)

@@ -176,6 +176,13 @@ def post_job(job, post: str, filename: str) -> str:
     """Write the Job's program with FreeCAD's post-processor `post` to `filename`; return the text."""
     if post not in POSTS:
         raise InputError(f"unknown post-processor '{post}'", None, "choose " + " or ".join(POSTS))
+    factory = getattr(PathPostProcessor, "PostProcessorFactory", None)
+    if factory is not None:       # FreeCAD 1.0+: the post takes the Job (not run here: 0.20.2)
+        job.PostProcessorArgs = POST_ARGUMENTS
+        text = "".join(code for _, code in factory.get_post_processor(job, post).export())
+        with open(filename, "w") as out:
+            out.write(text)
+        return text
     processor = PathPostProcessor.PostProcessor.load(post)
     chatter = io.StringIO()       # the posts print their progress to stdout
     if os.path.exists(filename):

@@ -23,11 +23,12 @@ from ..core.kinematics import program_frame, setup_frame
 from ..core.mesh import surface_area
 from . import progress
 from .partmesh import mesh_from_object, mesh_from_shape
-from .pathcompat import Path, PathOp, PathUtils
+from .pathcompat import Path, PathOp, PathSetupSheet, PathUtils
 from .setups import placement
 from .toolbits import cutter_from_tool_controller
 
 TYPE_NAME = "DSCarver Fermat Finish"
+OPERATION_NAME = "DSCarverFermatFinish"   # the op's name to FreeCAD's setup sheets
 PATTERNS = ["FermatSpiral"]
 KINEMATICS = ["XYZAC-TRT", "3-Axis"]
 APPROACH_MM = 2.0      # SafeHeight above the entry point by default
@@ -230,7 +231,7 @@ def Create(name, obj=None, parentJob=None):
     """FreeCAD's op factory signature (PathSetupSheet.RegisterOperation)."""
     if obj is None:
         obj = FreeCAD.ActiveDocument.addObject("Path::FeaturePython", name)
-    obj.Proxy = ObjectFermatFinish(obj, name, parentJob)
+    obj.Proxy = ObjectFermatFinish(obj, OPERATION_NAME, parentJob)
     return obj
 
 
@@ -248,7 +249,7 @@ def create(job, tool_controller, setups=None, patch: int = 1, surface=None, axis
     document = job.Document
     obj = document.addObject("Path::FeaturePython", name)
     with _choosing(tool_controller):
-        obj.Proxy = ObjectFermatFinish(obj, name, job)
+        obj.Proxy = ObjectFermatFinish(obj, OPERATION_NAME, job)
     obj.ToolController = tool_controller
     obj.Setups, obj.Patch = setups, int(patch)
     obj.Surface = surface if surface is None or isinstance(surface, tuple) else (surface, [])
@@ -319,3 +320,7 @@ def _clear_height(V, M, b, fixture_rotation, fixture_translation, kinematics) ->
         return top
     radius = float(np.linalg.norm(V @ fixture_rotation.T + fixture_translation, axis=1).max())
     return max(top, radius)
+
+
+# Known to FreeCAD's setup sheets like its own operations (defaults per Job, templates).
+PathSetupSheet.RegisterOperation(OPERATION_NAME, Create, SetupProperties)

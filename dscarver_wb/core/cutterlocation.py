@@ -4,8 +4,9 @@ A contact point p with unit normal n puts the ball's centre at c = p + R n and t
 c - R a (a: the tool axis, tip to spindle). On a faceted part that ideal centre can sit a little
 inside the surface (concave folds, facets) or float above it: every centre is moved along the axis
 to exactly R from the part (drop-cutter contact, as FreeCAD's 3D Surface does with OpenCAMLib).
-Between consecutive locations the straight move is sampled every 0.03 mm; where a sample comes
-closer than R the samples become locations of their own, moved out the same way. The shank and holder are
+Between consecutive locations the straight move is sampled every 0.03 mm; where it dips more
+than 2 microns below R the deepest sample becomes a location of its own, moved out the same way;
+a move from under an overhang up over it has its lower end raised instead. The shank and holder are
 checked by rays (the accessibility probe); a location where they would touch is lifted along the
 axis until they are free. How far each location ended above its ideal centre is kept: lifts beyond
 the tolerance are reported (material left), never hidden.
@@ -25,6 +26,10 @@ from .spatial import NearestPoints, RayScene
 CONTACT_TOLERANCE = 1e-4    # mm: how exactly a centre is put at R from the part
 ROUNDS = 8
 MOVE_SAMPLE = 0.03        # mm between checked points of a straight move
+SAMPLE_ROUNDS = 8         # rounds of raised samples before ends are raised instead
+MOVE_ROUNDS = 60
+MOVE_TOLERANCE = 0.002    # mm a straight move may dip below R: far under machine accuracy, and
+                          # a tighter bound multiplies the points on small convex features
 
 
 @dataclass(frozen=True)
@@ -122,17 +127,36 @@ def locate(contacts: np.ndarray, normals: np.ndarray, axis, cutter: Cutter, surf
     inserted = np.zeros(len(centres), dtype=bool)
     ideal_all = ideal
     # Moves between locations (after any lift): each straight move is sampled at most
-    # MOVE_SAMPLE apart; a move that would cut in is replaced by its samples as locations, each
-    # moved out along the axis where it cuts (and freed of the shank), until every move is clear.
-    for _ in range(40):
+    # MOVE_SAMPLE apart; where one would cut in by more than MOVE_TOLERANCE, its deepest sample
+    # becomes a location, moved out along the axis (and freed of the shank), until all are clear.
+    for round_ in range(MOVE_ROUNDS):
         owner, t, samples = _move_samples(centres)
         d = surface.nearest(samples)[0]
-        cut = R - d > CONTACT_TOLERANCE
+        cut = R - d > MOVE_TOLERANCE
         if not cut.any():
             break
-        # Every sample of a move that cuts (in move order, then along the move): the move becomes
-        # steps of MOVE_SAMPLE, each raised only where it would cut.
-        pick = np.flatnonzero(np.isin(owner, np.unique(owner[cut])))
+        if round_ >= SAMPLE_ROUNDS:
+            # Still cutting: a move from under an overhang up over it, which no raised sample
+            # mends. Raise the lower end to the higher one's height (along the axis), and again
+            # next round, until the run passes over the overhang instead of through it.
+            bad = np.unique(owner[cut])
+            height = centres @ axis
+            low = np.where(height[bad] < height[bad + 1], bad, bad + 1)
+            high = np.where(low == bad, bad + 1, bad)
+            raise_by = np.zeros(len(centres))
+            np.maximum.at(raise_by, low, height[high] - height[low] + CONTACT_TOLERANCE)
+            moved = np.flatnonzero(raise_by > 0)
+            raised = centres[moved] + raise_by[moved, None] * axis
+            lifted += _lift_free(probe, raised, axis, e1, e2, R, escape)
+            _clear_balls(surface, raised, axis, R, escape)
+            centres[moved] = raised
+            continue
+        # The deepest cutting sample of each move becomes a location, raised to clear the part.
+        depth = np.where(cut, R - d, -np.inf)
+        worst = np.full(len(centres) - 1, -np.inf)
+        np.maximum.at(worst, owner, depth)
+        pick = np.flatnonzero(cut & (depth == worst[owner]))
+        pick = pick[np.unique(owner[pick], return_index=True)[1]]
         fixed = _to_contact(surface, samples[pick], axis, R, escape, only_up=True)
         lifted += _lift_free(probe, fixed, axis, e1, e2, R, escape)
         _clear_balls(surface, fixed, axis, R, escape)

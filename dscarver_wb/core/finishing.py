@@ -202,7 +202,9 @@ def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSetti
     samples = barycentric_points(V, F, sample_faces, bary)
     # Within a pass of the boundary (corners of the patch) no move of the path helps: not anchors.
     samples = samples[field_.phi[vertex_tree.query(samples)[1]] > step]
-    points = pathrefine.resample(spiral.points, settings.point_spacing)
+    # Refinement moves passes at the scale of the gap: a third of it between points is enough
+    # there (a quarter of the pairs to weigh); the path is resampled finer afterwards.
+    points = pathrefine.resample(spiral.points, max(settings.point_spacing, step / 3.0))
     refined = pathrefine.refine(points, project, gap_at, samples, settings.refine_iterations,
                                 tuple(settings.refine_weights))
     points = pathrefine.resample(refined.points, settings.point_spacing)

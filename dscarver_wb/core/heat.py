@@ -9,7 +9,8 @@ The direction is unknown until phi is, so it is iterated (the paper: 2 to 4 roun
    (M_rho + t K) u = M_rho 1_boundary with t = (mean edge * mean rho)^2;
 2. X = -rho grad u / |grad u| per face, then K phi = div X with phi = 0 on the boundary;
 3. the curvature along grad phi gives the next rho (first round: rho = 1, plain geodesic distance).
-The Dirichlet Poisson matrix is factored once, the heat matrix once per round (it changes).
+The Dirichlet Poisson matrix is factored once (CHOLMOD), the heat matrix once per round on one
+symbolic analysis (only its values change).
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from dataclasses import dataclass
 import igl
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.linalg import splu
+from sksparse.cholmod import analyze, cholesky
 
 from .curvature import normal_curvature
 from .errors import InputError
@@ -39,18 +40,26 @@ class ScallopField:
 
 
 def _factor(matrix: sp.spmatrix):
-    # Symmetric positive definite: SuperLU in symmetric mode without pivoting, COLAMD ordering
-    # (measured on a 136k-vertex patch: 1.4 s; MMD 20 s; with partial pivoting minutes).
-    return splu(sp.csc_matrix(matrix), permc_spec="COLAMD", diag_pivot_thresh=0.0,
-                options={"SymmetricMode": True})
+    """Cholesky factor (CHOLMOD, supernodal) of a symmetric positive definite matrix; call it
+    with a right-hand side to solve."""
+    return cholesky(sp.csc_matrix(matrix))
 
 
-def _heat(mass: np.ndarray, t: float, K: sp.spmatrix, rhs: np.ndarray) -> np.ndarray:
-    """(diag(mass) + t K) u = rhs by a direct factorisation. Far from the boundary u falls to
-    exp(-d / sqrt(t)), far below 1e-16 of its peak: an iterative solver's absolute tolerance turns
-    those values (and the directions taken from them) into noise beyond a few mm, while a
-    triangular factorisation of this M-matrix keeps them accurate to their own size."""
-    return _factor(sp.diags(mass) + t * K).solve(rhs)
+class _HeatSolver:
+    """(diag(mass) + t K) u = rhs for changing mass and t: the pattern is the same every round,
+    so CHOLMOD's symbolic analysis (the ordering) is done once. A direct factorisation also keeps
+    the far field right: there u falls to exp(-d / sqrt(t)), far below 1e-16 of its peak, which
+    an iterative solver's absolute tolerance turns into noise beyond a few mm."""
+
+    def __init__(self, K: sp.spmatrix):
+        self.K = sp.csc_matrix(K)
+        self.symbolic = None
+
+    def solve(self, mass: np.ndarray, t: float, rhs: np.ndarray) -> np.ndarray:
+        A = sp.csc_matrix(sp.diags(mass) + t * self.K)
+        if self.symbolic is None:
+            self.symbolic = analyze(A)
+        return self.symbolic.cholesky(A)(rhs)
 
 
 def _vertex_directions(V, F, G, phi, areas) -> np.ndarray:
@@ -90,6 +99,7 @@ def scallop_field(V: np.ndarray, F: np.ndarray, boundary: np.ndarray, normals: n
     T = sp.diags(np.tile(areas, 3))
     divergence = G.T @ T                                         # integrated divergence
     poisson = _factor(K[interior][:, interior])
+    heat_solver = _HeatSolver(K)
     adjacency = igl.adjacency_matrix(F).astype(np.float64)
     mean_edge = float(np.mean(np.linalg.norm(V[F[:, 1]] - V[F[:, 0]], axis=1)))
     source = np.zeros(n)
@@ -104,14 +114,14 @@ def scallop_field(V: np.ndarray, F: np.ndarray, boundary: np.ndarray, normals: n
     for round_ in range(iterations + 1):
         t = (mean_edge * float(rho.mean())) ** 2
         Mr = M * rho ** 2
-        u = _heat(Mr, t, K, Mr * source)
+        u = heat_solver.solve(Mr, t, Mr * source)
         grad_u = (G @ u).reshape(3, -1).T
         norm = np.linalg.norm(grad_u, axis=1, keepdims=True)
         X = -np.divide(grad_u, norm, out=np.zeros_like(grad_u), where=norm > 0)
         X *= rho[F].mean(axis=1)[:, None]
         b = divergence @ X.T.ravel()
         phi = np.zeros(n)
-        phi[interior] = poisson.solve(b[interior])
+        phi[interior] = poisson(b[interior])
         if round_ == iterations:
             break
         across = _vertex_directions(V, F, G, phi, areas)
