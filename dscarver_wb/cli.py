@@ -225,13 +225,9 @@ def _analysis_values(args) -> dict:
 
 
 def _recompute(document, *objects) -> None:
-    from .app import progress
+    from .app.carve import recompute
 
-    with progress.reporting(_progress_printer()):
-        document.recompute()
-    for obj in objects:
-        if "Invalid" in obj.State:  # the object's own message, already worded for the user
-            raise DSCarverError(obj.getStatusString())
+    recompute(document, objects, _progress_printer())
 
 
 def _finish(document, args, picture, summary: dict, text: str) -> int:
@@ -332,32 +328,37 @@ def _print_outputs(report: dict, out_dir: str, stem: str) -> None:
         print(f"  wrote {os.path.join(out_dir, name)}")
 
 
-def cmd_carve(args) -> int:
+def _carve_and_write(path: str, object_name, scale_to, out_dir: str, build) -> int:
+    """Read the input, build its document with `build(mesh, listener)`, write the outputs."""
     import FreeCAD
 
-    from .app.carve import carve_document, write_outputs
+    from .app.carve import write_outputs
 
-    mesh = load_input(args.mesh, args.object)
-    if args.scale_to is not None:
-        mesh = scaled_to(mesh, args.scale_to)
-    options = _carve_options(args)
-    analysis = _analysis_values(args)
-    options.accessibility.update(analysis)
-    options.setups.update(Solver=args.solver.capitalize(), KeepSpecks=args.keep_specks)
+    mesh = load_input(path, object_name)
+    if scale_to is not None:
+        mesh = scaled_to(mesh, scale_to)
     listener = _progress_printer()
-    carving = carve_document(mesh, options, listener)
+    carving = build(mesh, listener)
     try:
-        report = write_outputs(carving, args.out, args.mesh, listener)
-        _print_outputs(report, args.out, os.path.splitext(os.path.basename(args.mesh))[0])
+        report = write_outputs(carving, out_dir, path, listener)
+        _print_outputs(report, out_dir, os.path.splitext(os.path.basename(path))[0])
     finally:
         FreeCAD.closeDocument(carving.document.Name)
     return 0
 
 
-def cmd_finish(args) -> int:
-    import FreeCAD
+def cmd_carve(args) -> int:
+    from .app.carve import carve_document
 
-    from .app.carve import finish_document, write_outputs
+    options = _carve_options(args)
+    options.accessibility.update(_analysis_values(args))
+    options.setups.update(Solver=args.solver.capitalize(), KeepSpecks=args.keep_specks)
+    return _carve_and_write(args.mesh, args.object, args.scale_to, args.out,
+                            lambda mesh, listener: carve_document(mesh, options, listener))
+
+
+def cmd_finish(args) -> int:
+    from .app.carve import finish_document
 
     try:
         axis = [float(v) for v in args.axis.split(",")]
@@ -365,17 +366,9 @@ def cmd_finish(args) -> int:
         axis = []
     if len(axis) != 3:
         raise InputError(f"--axis takes three numbers X,Y,Z, got '{args.axis}'", None, "e.g. --axis 0,0,1")
-    mesh = load_input(args.surface, args.object)
-    if args.scale_to is not None:
-        mesh = scaled_to(mesh, args.scale_to)
-    listener = _progress_printer()
-    carving = finish_document(mesh, axis, _carve_options(args), listener)
-    try:
-        report = write_outputs(carving, args.out, args.surface, listener)
-        _print_outputs(report, args.out, os.path.splitext(os.path.basename(args.surface))[0])
-    finally:
-        FreeCAD.closeDocument(carving.document.Name)
-    return 0
+    options = _carve_options(args)
+    return _carve_and_write(args.surface, args.object, args.scale_to, args.out,
+                            lambda mesh, listener: finish_document(mesh, axis, options, listener))
 
 
 def add_finishing_arguments(command) -> None:

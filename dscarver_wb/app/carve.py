@@ -67,19 +67,17 @@ def _controller_factory(document, options: CarveOptions):
     return make
 
 
-def _check_valid(*objects) -> None:
-    for obj in objects:
-        if "Invalid" in obj.State:
-            raise DSCarverError(obj.getStatusString())
-
-
-def _recompute(document, objects, listener) -> None:
+def recompute(document, objects, listener=None) -> None:
+    """Recompute `document` (stages reported to `listener`) and raise the first error any of
+    `objects` is left in, in its own words."""
     if listener is None:
         document.recompute()
     else:
         with progress.reporting(listener):
             document.recompute()
-    _check_valid(*objects)
+    for obj in objects:
+        if "Invalid" in obj.State:
+            raise DSCarverError(obj.getStatusString())
 
 
 @dataclass
@@ -106,13 +104,13 @@ def carve_document(mesh, options: CarveOptions, listener=None, name: str = "DSCa
                                         FluteLength=options.flutes, ShankDiameter=options.shank,
                                         **options.accessibility)
         decomposition = setups.create(document, analysis, **options.setups)
-        _recompute(document, [analysis, decomposition], listener)
+        recompute(document, [analysis, decomposition], listener)
         timings["accessibility_s"] = sum(analysis.Proxy.result(analysis).timings.values())
         timings["setups_s"] = time.perf_counter() - started - timings["accessibility_s"]
         jobs = cam.carve_jobs(document, decomposition, _controller_factory(document, options),
                               options.kinematics, ScallopHeight=options.scallop, **options.finish)
         started = time.perf_counter()
-        _recompute(document, [op for _, _, ops in jobs for op in ops], listener)
+        recompute(document, [op for _, _, ops in jobs for op in ops], listener)
         timings["toolpaths_s"] = time.perf_counter() - started
     except Exception:
         FreeCAD.closeDocument(document.Name)   # never leave a half-built document behind
@@ -137,7 +135,7 @@ def finish_document(mesh, axis, options: CarveOptions, listener=None, name: str 
         op = fermat_finish.create(job, controller, surface=surface, axis=axis, name="Setup1Surface",
                                   ScallopHeight=options.scallop, Kinematics="3-Axis", **options.finish)
         started = time.perf_counter()
-        _recompute(document, [op], listener)
+        recompute(document, [op], listener)
     except Exception:
         FreeCAD.closeDocument(document.Name)
         raise

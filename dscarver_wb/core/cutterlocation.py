@@ -21,6 +21,7 @@ import numpy as np
 from .accessibility import CutterProbe
 from .cutter import Cutter
 from .directions import perpendicular_frames
+from .scallop import segment_samples
 from .spatial import NearestPoints, RayScene
 
 CONTACT_TOLERANCE = 1e-4    # mm: how exactly a centre is put at R from the part
@@ -181,12 +182,7 @@ def _clear_balls(surface, centres, axis, radius, escape) -> None:
 
 def _move_samples(centres: np.ndarray):
     """(move index, fraction, point) of samples inside each move, at most MOVE_SAMPLE apart."""
-    steps = np.diff(centres, axis=0)
-    counts = np.maximum(1, np.ceil(np.linalg.norm(steps, axis=1) / MOVE_SAMPLE).astype(int))
-    owner = np.repeat(np.arange(len(steps)), counts)
-    first = np.concatenate([[0], np.cumsum(counts)[:-1]])
-    t = (np.arange(len(owner)) - first[owner] + 0.5) / counts[owner]
-    return owner, t, centres[owner] + t[:, None] * steps[owner]
+    return segment_samples(centres, MOVE_SAMPLE, centred=True)
 
 
 def _lift_free(probe, centres, axis, e1, e2, radius, escape) -> int:

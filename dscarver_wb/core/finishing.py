@@ -184,7 +184,7 @@ def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSetti
     count = int(np.floor((field_.phi.max() - offset) / step)) + 1
     if count <= 0:                       # narrower than one pass: one loop along the middle
         offset, count = 0.5 * field_.phi.max(), 1
-    loops = isolines.isolines(V, F, field_.phi, offset, step, count, normals)
+    loops = isolines.isolines(V, F, field_.phi, offset, step, count)
     if not loops:
         raise InputError("the patch is too small for a pass", surface.name,
                          "merge it with a neighbour or use a smaller cutter")

@@ -16,7 +16,6 @@ import numpy as np
 class Loop:
     level: int                  # index of the level
     points: np.ndarray          # (n, 3), closed: the last point joins the first
-    normals: np.ndarray         # (n, 3) interpolated vertex normals
     below: np.ndarray           # (n,) vertex on the low side of each point's edge
     above: np.ndarray           # (n,) vertex on the high side
 
@@ -40,7 +39,7 @@ def _level_range(low, high, offset, step, count):
 
 
 def isolines(V: np.ndarray, F: np.ndarray, values: np.ndarray, offset: float, step: float,
-             count: int, normals: np.ndarray) -> list[Loop]:
+             count: int) -> list[Loop]:
     """Loops of `values` at levels offset + j * step, j = 0 .. count - 1."""
     values = np.asarray(values, dtype=np.float64)
     edges, face_edges = unique_edges(F)
@@ -59,8 +58,6 @@ def isolines(V: np.ndarray, F: np.ndarray, values: np.ndarray, offset: float, st
     va, vb = values[a[edge_of]], values[b[edge_of]]
     t = (level_value - va) / (vb - va)
     points = V[a[edge_of]] + t[:, None] * (V[b[edge_of]] - V[a[edge_of]])
-    n = normals[a[edge_of]] + t[:, None] * (normals[b[edge_of]] - normals[a[edge_of]])
-    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
     a_low = va < vb
     below = np.where(a_low, a[edge_of], b[edge_of])
     above = np.where(a_low, b[edge_of], a[edge_of])
@@ -83,10 +80,10 @@ def isolines(V: np.ndarray, F: np.ndarray, values: np.ndarray, offset: float, st
     node_enter = base[e_enter] + (level - first[e_enter])
     successor = np.full(total, -1, dtype=np.int64)
     successor[node_exit] = node_enter
-    return _chain(successor, points, n, below, above, level_of)
+    return _chain(successor, points, below, above, level_of)
 
 
-def _chain(successor, points, normals, below, above, level_of) -> list[Loop]:
+def _chain(successor, points, below, above, level_of) -> list[Loop]:
     seen = np.zeros(len(successor), dtype=bool)
     loops = []
     nxt = successor.tolist()
@@ -103,5 +100,5 @@ def _chain(successor, points, normals, below, above, level_of) -> list[Loop]:
         if node != start or len(order) < 3:
             continue                     # an open chain: only at a non-manifold spot; dropped
         idx = np.asarray(order)
-        loops.append(Loop(int(level_of[start]), points[idx], normals[idx], below[idx], above[idx]))
+        loops.append(Loop(int(level_of[start]), points[idx], below[idx], above[idx]))
     return loops
