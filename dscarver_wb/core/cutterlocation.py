@@ -130,8 +130,11 @@ def locate(contacts: np.ndarray, normals: np.ndarray, axis, cutter: Cutter, surf
     # Moves between locations (after any lift): each straight move is sampled at most
     # MOVE_SAMPLE apart; where one would cut in by more than MOVE_TOLERANCE, its deepest sample
     # becomes a location, moved out along the axis (and freed of the shank), until all are clear.
+    dirty = np.arange(len(centres) - 1)           # moves to check: all, then those next to changes
     for round_ in range(MOVE_ROUNDS):
-        owner, t, samples = _move_samples(centres)
+        if not len(dirty):
+            break
+        owner, t, samples = _move_samples(centres, dirty)
         d = surface.nearest(samples)[0]
         cut = R - d > MOVE_TOLERANCE
         if not cut.any():
@@ -151,6 +154,7 @@ def locate(contacts: np.ndarray, normals: np.ndarray, axis, cutter: Cutter, surf
             lifted += _lift_free(probe, raised, axis, e1, e2, R, escape)
             _clear_balls(surface, raised, axis, R, escape)
             centres[moved] = raised
+            dirty = _next_to(moved, len(centres))
             continue
         # The deepest cutting sample of each move becomes a location, raised to clear the part.
         depth = np.where(cut, R - d, -np.inf)
@@ -166,10 +170,17 @@ def locate(contacts: np.ndarray, normals: np.ndarray, axis, cutter: Cutter, surf
         centres = np.insert(centres, move + 1, fixed, axis=0)
         ideal_all = np.insert(ideal_all, move + 1, ideal_cut, axis=0)
         inserted = np.insert(inserted, move + 1, True)
+        dirty = _next_to(move + 1 + np.arange(len(move)), len(centres))   # where they landed
     lift = (centres - ideal_all) @ axis
     samples = np.vstack([centres, _move_samples(centres)[2]])
     margin = float((surface.nearest(samples)[0] - R).min()) if len(samples) else 0.0
     return CutterLocations(centres, centres - R * axis, lift, inserted, lifted, margin)
+
+
+def _next_to(points: np.ndarray, count: int) -> np.ndarray:
+    """The moves that start or end at the given locations."""
+    moves = np.concatenate([points - 1, points])
+    return np.unique(moves[(moves >= 0) & (moves < count - 1)])
 
 
 def _clear_balls(surface, centres, axis, radius, escape) -> None:
@@ -180,9 +191,13 @@ def _clear_balls(surface, centres, axis, radius, escape) -> None:
         _climb(surface, centres, np.flatnonzero(short), axis, radius, escape)
 
 
-def _move_samples(centres: np.ndarray):
-    """(move index, fraction, point) of samples inside each move, at most MOVE_SAMPLE apart."""
-    return segment_samples(centres, MOVE_SAMPLE, centred=True)
+def _move_samples(centres: np.ndarray, moves: np.ndarray | None = None):
+    """(move index, fraction, point) of samples inside the given moves (all by default), at most
+    MOVE_SAMPLE apart."""
+    if moves is None:
+        moves = np.arange(len(centres) - 1)
+    owner, t, points = segment_samples(centres[moves], centres[moves + 1], MOVE_SAMPLE, centred=True)
+    return moves[owner], t, points
 
 
 def _lift_free(probe, centres, axis, e1, e2, radius, escape) -> int:

@@ -92,22 +92,22 @@ class Residual:
                 "histogram": histogram.tolist()}
 
 
-def segment_samples(polyline: np.ndarray, spacing: float, centred: bool = False):
-    """(segment, fraction, point) of samples along each segment of a polyline, at most `spacing`
-    apart: from each segment's start (fractions k / n), or centred in n equal pieces."""
-    steps = np.diff(polyline, axis=0)
+def segment_samples(starts: np.ndarray, ends: np.ndarray, spacing: float, centred: bool = False):
+    """(segment, fraction, point) of samples along segments starts[i] -> ends[i], at most
+    `spacing` apart: from each segment's start (fractions k / n), or centred in n equal pieces."""
+    steps = ends - starts
     counts = np.maximum(1, np.ceil(np.linalg.norm(steps, axis=1) / spacing).astype(int))
     owner = np.repeat(np.arange(len(steps)), counts)
-    first = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    first = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(int)
     t = (np.arange(len(owner)) - first[owner] + (0.5 if centred else 0.0)) / counts[owner]
-    return owner, t, polyline[owner] + t[:, None] * steps[owner]
+    return owner, t, starts[owner] + t[:, None] * steps[owner]
 
 
 def densify(polyline: np.ndarray, spacing: float) -> np.ndarray:
     """Points along a polyline at most `spacing` apart (its vertices included)."""
     if len(polyline) < 2:
         return polyline
-    return np.vstack([segment_samples(polyline, spacing)[2], polyline[-1:]])
+    return np.vstack([segment_samples(polyline[:-1], polyline[1:], spacing)[2], polyline[-1:]])
 
 
 def residual(points: np.ndarray, normals: np.ndarray, centres: np.ndarray, radius: float,
