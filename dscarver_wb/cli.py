@@ -292,8 +292,7 @@ def cmd_setups(args) -> int:
 
     document, analysis = _analysis_document(args)
     try:
-        obj = setups.create(document, analysis, Solver=args.solver.capitalize(), Alternatives=args.alternatives,
-                            Alpha=args.alpha, KeepSpecks=args.keep_specks)
+        obj = setups.create(document, analysis, **_setups_values(args))
         _recompute(document, analysis, obj)
         result = obj.Proxy.result(obj)
         summary = result.summary()
@@ -352,7 +351,7 @@ def cmd_carve(args) -> int:
 
     options = _carve_options(args)
     options.accessibility.update(_analysis_values(args))
-    options.setups.update(Solver=args.solver.capitalize(), KeepSpecks=args.keep_specks)
+    options.setups.update(_setups_values(args))
     return _carve_and_write(args.mesh, args.object, args.scale_to, args.out,
                             lambda mesh, listener: carve_document(mesh, options, listener))
 
@@ -409,22 +408,13 @@ def parser() -> argparse.ArgumentParser:
     access = sub.add_parser("accessibility", help="which cells a ball-end cutter reaches, from which "
                             "orientations (a DSCarver Accessibility object, recomputed headless)")
     add_accessibility_arguments(access)
-    access.add_argument("--png", metavar="OUT.png", help="picture: part by reach, Gaussian-sphere map")
-    access.add_argument("--json", action="store_true", help="print the summary as JSON")
-    access.add_argument("--save", metavar="DOC.FCStd", help="save the FreeCAD document with its results")
+    add_report_arguments(access, "picture: part by reach, Gaussian-sphere map")
     access.set_defaults(run=cmd_accessibility)
     setups = sub.add_parser("setups", help="the fewest fixture setups and their machinable patches "
                             "(DSCarver Accessibility and Setups objects, recomputed headless)")
     add_accessibility_arguments(setups)
-    setups.add_argument("--solver", choices=["exact", "greedy"], default="exact",
-                        help="exact: proven minimum (HiGHS); greedy: Chvatal (default exact)")
-    setups.add_argument("--alternatives", type=int, default=6, help="further minimum covers tried (default 6)")
-    setups.add_argument("--alpha", type=float, default=100.0, help="curvature weight of setup boundaries")
-    setups.add_argument("--keep-specks", action="store_true",
-                        help="keep small patches no neighbour can take (else reported as unfinished)")
-    setups.add_argument("--png", metavar="OUT.png", help="picture: patches and setups from two sides")
-    setups.add_argument("--json", action="store_true", help="print the summary as JSON")
-    setups.add_argument("--save", metavar="DOC.FCStd", help="save the FreeCAD document with its results")
+    add_setups_arguments(setups)
+    add_report_arguments(setups, "picture: patches and setups from two sides")
     setups.set_defaults(run=cmd_setups)
     carve = sub.add_parser("carve", help="the whole chain: setups, one CAM Job per setup with Fermat-"
                            "spiral finishing of every patch, programs from FreeCAD's post, setup sheet")
@@ -432,8 +422,7 @@ def parser() -> argparse.ArgumentParser:
     add_finishing_arguments(carve)
     carve.add_argument("--kinematics", choices=["xyzac-trt", "3-axis"], default="xyzac-trt",
                        help="table-tilting A/C machine, or 3-axis with a fixture per tool axis")
-    carve.add_argument("--solver", choices=["exact", "greedy"], default="exact", help="setup cover solver")
-    carve.add_argument("--keep-specks", action="store_true", help="keep small patches as patches")
+    add_setups_arguments(carve)
     carve.set_defaults(run=cmd_carve)
     finish = sub.add_parser("finish", help="finish one open surface (a height field along --axis), 3-axis")
     finish.add_argument("surface", help="an open surface mesh (.stl, .obj, .off, .ply) or .FCStd with --object")
@@ -447,6 +436,26 @@ def parser() -> argparse.ArgumentParser:
     add_finishing_arguments(finish)
     finish.set_defaults(run=cmd_finish)
     return top
+
+
+def add_setups_arguments(command) -> None:
+    command.add_argument("--solver", choices=["exact", "greedy"], default="exact",
+                         help="exact: proven minimum (HiGHS); greedy: Chvatal (default exact)")
+    command.add_argument("--alternatives", type=int, default=6, help="further minimum covers tried (default 6)")
+    command.add_argument("--alpha", type=float, default=100.0, help="curvature weight of setup boundaries")
+    command.add_argument("--keep-specks", action="store_true",
+                         help="keep small patches no neighbour can take (else reported as unfinished)")
+
+
+def _setups_values(args) -> dict:
+    return dict(Solver=args.solver.capitalize(), Alternatives=args.alternatives, Alpha=args.alpha,
+                KeepSpecks=args.keep_specks)
+
+
+def add_report_arguments(command, picture: str) -> None:
+    command.add_argument("--png", metavar="OUT.png", help=picture)
+    command.add_argument("--json", action="store_true", help="print the summary as JSON")
+    command.add_argument("--save", metavar="DOC.FCStd", help="save the FreeCAD document with its results")
 
 
 def add_accessibility_arguments(command) -> None:

@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from dscarver_wb.core import meshio
+from dscarver_wb.core import gcode, meshio
 
 from .conftest import SHARED_MESHES, shared_mesh
 
@@ -184,8 +184,10 @@ def test_carve_three_axis_gives_a_setup_per_tool_axis(tmp_path):
     assert sheet["kinematics"] == "3-axis"
     axes = [tuple(np.round(p["tool_axis"], 6)) for s in sheet["setups"] for p in s["patches"]]
     assert len(sheet["setups"]) == len(set(axes))
-    text = (tmp_path / "tee-setup1.nc").read_text()
-    assert " A" not in text and " C" not in text.replace("(", " (")
+    for setup in sheet["setups"]:
+        program = gcode.parse((tmp_path / setup["program"]).read_text())
+        assert np.isnan(program.end[:, 3:]).all()           # no A, B or C word anywhere
+        assert len(program.cutting_runs()) == len(setup["patches"])
 
 
 def test_finish_an_open_relief_from_one_axis(tmp_path):
