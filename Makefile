@@ -63,7 +63,9 @@ demo: setup
 	$(VENV)/bin/dscarver setups $(DEMO_OUT)/blob.stl --png $(DEMO_OUT)/blob-setups.png \
 	    --save $(DEMO_OUT)/blob-setups.FCStd
 	$(VENV)/bin/dscarver carve $(DEMO_OUT)/blob.stl --scallop 0.02 --post linuxcnc --out $(DEMO_OUT)/carve
-	@echo "demo: programs, setup sheet, report and document in $(DEMO_OUT)/carve"
+	$(VENV)/bin/dscarver measure $(DEMO_OUT)/carve/blob-setups.json $(DEMO_OUT)/blob.stl
+	$(VENV)/bin/dscarver compare $(DEMO_OUT)/blob.stl --scallop 0.02 --png $(DEMO_OUT)/compare
+	@echo "demo: programs, setup sheet, report and document in $(DEMO_OUT)/carve; patterns compared in $(DEMO_OUT)/compare"
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from dscarver_wb import pictures
 from dscarver_wb.core import meshio, scallop
 from dscarver_wb.core.accessibility import AccessibilitySettings, analyse
 from dscarver_wb.core.cells import random_surface_points
@@ -100,30 +101,17 @@ def main():
 
 
 def _picture(results, out: Path, target: float):
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     out.parent.mkdir(parents=True, exist_ok=True)
     biggest = sorted(results, key=lambda r: -len(r[0].faces))[:2]
     fig, axes = plt.subplots(len(biggest), 2, figsize=(12, 6 * len(biggest)), squeeze=False)
-    from dscarver_wb.core.kinematics import rotation_to_z
-
     for row, (surface, result, residual) in zip(axes, biggest):
-        turn = rotation_to_z(result.axis)
-        path = result.contacts @ turn.T
-        row[0].plot(path[:, 0], path[:, 1], lw=0.25, color="tab:blue")
-        row[0].plot(*path[0, :2], "o", color="green")
-        row[0].set_title(f"{surface.name}: one run, {result.length:.0f} mm")
-        points = residual.points @ turn.T
-        shown = np.clip(residual.heights, 0, 2 * target)
-        sc = row[1].scatter(points[:, 0], points[:, 1], c=shown, s=0.05, cmap="turbo", vmin=0, vmax=2 * target)
-        row[1].set_title("simulated residual (mm), seen along the tool axis")
-        fig.colorbar(sc, ax=row[1])
-        for ax in row:
-            ax.set_aspect("equal")
-            ax.axis("off")
+        pictures.draw_runs(row[0], result.runs("tips"), result.axis,
+                           f"{surface.name}: one run, {result.length:.0f} mm")
+        shown = pictures.draw_residual(row[1], residual, result.axis, target)
+        row[1].set_title("simulated residual (mm), seen along the tool axis", fontsize=9)
+        fig.colorbar(shown, ax=row[1])
     fig.tight_layout()
     fig.savefig(out, dpi=70)
     plt.close(fig)

@@ -11,8 +11,16 @@
                          [--keep-specks]
     dscarver carve MESH [the same] [--cutter-diameter 4] [--scallop 0.02] [--post linuxcnc|grbl]
                         [--kinematics xyzac-trt|3-axis] [--feed 500] [--out DIR]
-    dscarver finish SURFACE --axis X,Y,Z [--pattern fermat] [--cutter-diameter 4] [--scallop 0.02]
-                        [--post linuxcnc|grbl] [--out DIR]
+                        [--pattern fermat|zigzag|contour] [--zigzag-stepover scallop|constant]
+                        [--zigzag-angle DEG]
+    dscarver finish SURFACE --axis X,Y,Z [--pattern fermat|zigzag|contour] [--cutter-diameter 4]
+                        [--scallop 0.02] [--post linuxcnc|grbl] [--out DIR] [the zigzag options]
+    dscarver compare MESH [the accessibility and setups options] [--patch K | --all]
+                        [--scallop 0.02] [--cutter-diameter 4] [--feed 500] [--rapid 3000]
+                        [--acceleration 200] [--junction-deviation 0.01]
+                        [--zigzag-stepover scallop|constant|both] [--png DIR] [--json]
+    dscarver measure SHEET.json MESH [--scale-to MM] [--rapid 3000] [--acceleration 200]
+                        [--junction-deviation 0.01] [--sample-spacing 0.1] [--json]
 
 Exit status: 0 valid, 1 the mesh fails validation, 2 the input cannot be used at all.
 Errors are one line on stderr, never a traceback.
@@ -30,6 +38,8 @@ import numpy as np
 from .core import meshio, sample_models, validation
 from .core.curvature import principal_curvatures
 from .core.errors import DSCarverError, InputError
+from .core.finishing import PATTERNS
+from .core.planner import Machine
 from .core.mesh import edge_lengths, scaled_to
 from .core.topology import boundary_loops
 
@@ -309,8 +319,12 @@ def _carve_options(args):
 
     finish = {"HeatIterations": args.heat_iterations, "RefineIterations": args.refine_iterations,
               "PointSpacing": args.point_spacing}
+    finish["ZigZagStepover"] = args.zigzag_stepover.capitalize()
+    if args.zigzag_angle is not None:
+        finish.update(ZigZagAutoAngle=False, ZigZagAngle=args.zigzag_angle)
     return CarveOptions(cutter_diameter=args.ball_diameter, flute_length=args.flute_length,
-                        shank_diameter=args.shank_diameter, scallop=args.scallop, post=args.post,
+                        shank_diameter=args.shank_diameter, scallop=args.scallop, pattern=args.pattern,
+                        post=args.post,
                         kinematics=getattr(args, "kinematics", "3-axis"), feed=args.feed, spindle=args.spindle,
                         finish=finish)
 
@@ -370,18 +384,166 @@ def cmd_finish(args) -> int:
                             lambda mesh, listener: finish_document(mesh, axis, options, listener))
 
 
+def _patches_to_compare(args, decomposition) -> list[int]:
+    count = len(decomposition.patches)
+    if args.all:
+        return list(range(count))
+    if args.patch is None:
+        return [int(np.argmax([p.area for p in decomposition.patches]))]
+    if not 1 <= args.patch <= count:
+        raise InputError(f"there is no patch {args.patch}", None, f"choose --patch from 1 to {count}")
+    return [args.patch - 1]
+
+
+COMPARE_COLUMNS = [("segments", "segments", "{:d}"), ("sharp_turns", "sharp %", "{:.1%}"),
+                   ("path_length_m", "path m", "{:.2f}"), ("time_s", "time s", "{:.0f}"),
+                   ("scallop_max_mm", "max mm", "{:.3f}"), ("scallop_mean_mm", "mean mm", "{:.4f}"),
+                   ("within_1.1_target", "<=1.1h", "{:.1%}"), ("gouge_mm", "gouge", "{:.4f}")]
+
+
+def format_comparison(tables: list[dict], machine) -> str:
+    lines = []
+    patterns = list(tables[0]["patterns"])
+    letter = {"fermat": "F", "zigzag": "Z", "zigzag-constant": "K", "contour": "C"}
+    head = (f"{'patch':>26s} " + " ".join(f"#sg{letter[p]:1s}" for p in patterns) + " "
+            + " ".join(f"%tn{letter[p]:1s}" for p in patterns) + " "
+            + " ".join(f"{'t_' + letter[p]:>6s}" for p in patterns))
+    lines.append(head)
+    for t in tables:
+        rows = t["patterns"]
+        lines.append(f"{t['patch'][-26:]:>26s} " + " ".join(f"{rows[p]['segments']:4d}" for p in patterns) + " "
+                     + " ".join(f"{100 * rows[p]['sharp_turns']:3.1f}%" for p in patterns) + " "
+                     + " ".join(f"{rows[p]['time_s']:6.0f}" for p in patterns))
+    lines.append("")
+    for t in tables:
+        lines.append(f"{t['patch']}: {t['area_mm2']:.0f} mm^2, tool axis ("
+                     + ", ".join(f"{v:.3f}" for v in t["axis"]) + f"), target {t['target_mm']:g} mm")
+        lines.append(f"  {'pattern':8s} " + " ".join(f"{title:>8s}" for _, title, _ in COMPARE_COLUMNS))
+        for p, row in t["patterns"].items():
+            row = row | {"path_length_m": row["path_length_mm"] / 1000.0}
+            lines.append(f"  {p:8s} " + " ".join(f"{fmt.format(row[key]):>8s}" for key, _, fmt in COMPARE_COLUMNS))
+    lines.append(f"time: planner with {machine.acceleration:g} mm/s^2 per axis, junction deviation "
+                 f"{machine.junction_deviation:g} mm, feed {machine.feed:g} mm/min, rapids {machine.rapid:g} mm/min; "
+                 "sharp: share of 50,000 path points whose 0.2 mm circle the path splits below 30%")
+    return "\n".join(lines)
+
+
+def cmd_compare(args) -> int:
+    import FreeCAD
+
+    from . import pictures
+    from .app import setups
+    from .core.finishing import FinishSettings, patch_surface
+    from .core.measurement import compare_patterns
+
+    machine = Machine(feed=args.feed, rapid=args.rapid, acceleration=args.acceleration,
+                      junction_deviation=args.junction_deviation)
+    settings = FinishSettings(scallop=args.scallop, heat_iterations=args.heat_iterations,
+                              refine_iterations=args.refine_iterations, point_spacing=args.point_spacing)
+    document, analysis = _analysis_document(args)
+    try:
+        obj = setups.create(document, analysis, **_setups_values(args))
+        _recompute(document, analysis, obj)
+        decomposition = obj.Proxy.result(obj)
+        acc = decomposition.accessibility
+        show = _progress_printer()
+        tables = []
+        variants = {"zigzag": {"pattern": "zigzag", "zigzag_stepover": "constant"}} \
+            if args.zigzag_stepover == "constant" else {"zigzag": {"pattern": "zigzag"}}
+        if args.zigzag_stepover == "both":
+            variants["zigzag-constant"] = {"pattern": "zigzag", "zigzag_stepover": "constant"}
+        variants.update(contour={"pattern": "contour"}, fermat={"pattern": "fermat"})
+        for k in _patches_to_compare(args, decomposition):
+            surface = patch_surface(decomposition, k)
+            comparison = compare_patterns(surface, decomposition.patches[k].axis, acc.cutter, settings,
+                                          part=acc.mesh, machine=machine, variants=variants,
+                                          progress=lambda stage, f, k=k: show(f"patch {k + 1}: {stage}", f))
+            tables.append(comparison.table())
+            if args.png:
+                os.makedirs(args.png, exist_ok=True)
+                stem = os.path.join(args.png, surface.name.replace(" ", "_"))
+                for written in (pictures.comparison_figure(comparison, stem + "-scallop.png"),
+                                pictures.histogram_figure(comparison, stem + "-histogram.png")):
+                    print(f"wrote {written}", file=sys.stderr)
+        print(json.dumps(tables, indent=2) if args.json else format_comparison(tables, machine))
+        return 0
+    finally:
+        FreeCAD.closeDocument(document.Name)
+
+
+def cmd_measure(args) -> int:
+    from .core import gcode
+    from .core.measurement import check_carve
+
+    try:
+        with open(args.sheet) as handle:
+            sheet = json.load(handle)
+    except (OSError, ValueError) as exc:
+        raise InputError(f"cannot read the setup sheet: {exc}", args.sheet, "give a <stem>-setups.json of dscarver carve")
+    if sheet.get("format") != "dscarver-setup-sheet/1":
+        raise InputError("not a DSCarver setup sheet", args.sheet, "give a <stem>-setups.json of dscarver carve")
+    folder = os.path.dirname(os.path.abspath(args.sheet))
+    programs = {}
+    for setup in sheet["setups"]:
+        path = os.path.join(folder, setup["program"])
+        try:
+            with open(path) as handle:
+                programs[setup["program"]] = gcode.parse(handle.read())
+        except OSError as exc:
+            raise InputError(f"cannot read the program: {exc}", path, "keep the programs beside their sheet")
+    part = load_input(args.mesh, args.object)
+    if args.scale_to is not None:
+        part = scaled_to(part, args.scale_to)
+    machine = Machine(feed=args.feed, rapid=args.rapid, acceleration=args.acceleration,
+                      junction_deviation=args.junction_deviation)
+    summary = check_carve(sheet, programs, part, machine, args.sample_spacing).summary()
+    if args.json:
+        print(json.dumps(summary, indent=2))
+        return 0
+    print(f"{sheet['model']}: {len(programs)} programs, target {summary['target_mm']:g} mm")
+    print(f"  {'program':28s} {'runs':>5s} {'sharp':>6s} {'path m':>7s} {'time s':>7s} {'gouge mm':>9s}")
+    for row in summary["programs"]:
+        print(f"  {row['program']:28s} {row['segments']:5d} {100 * row['sharp_turns']:5.1f}% "
+              f"{row['path_length_mm'] / 1000:7.2f} {row['time_s']:7.0f} {row['gouge_mm']:9.4f}")
+    print(f"  whole part: {100 * summary['within_1.1_target']:.1f}% within 1.1 x target, "
+          f"{100 * summary['cut_share']:.1f}% reached; scallop max {summary['scallop_max_mm']:.3f}, "
+          f"mean {summary['scallop_mean_mm']:.4f}, p99 {summary['scallop_p99_mm']:.4f} mm; "
+          f"gouge {summary['gouge_mm']:.4f} mm; {summary['time_s'] / 60:.1f} min in all")
+    return 0
+
+
+def add_machine_arguments(command) -> None:
+    command.add_argument("--rapid", type=float, default=Machine.rapid, metavar="MM/MIN",
+                         help=f"rapid rate for the time estimate (default {Machine.rapid:g})")
+    command.add_argument("--acceleration", type=float, default=Machine.acceleration, metavar="MM/S2",
+                         help=f"per-axis acceleration (default {Machine.acceleration:g})")
+    command.add_argument("--junction-deviation", type=float, default=Machine.junction_deviation, metavar="MM",
+                         help=f"grbl-style cornering tolerance (default {Machine.junction_deviation:g})")
+
+
 def add_finishing_arguments(command) -> None:
-    command.add_argument("--pattern", choices=["fermat"], default="fermat", help="tool path pattern")
-    command.add_argument("--scallop", type=float, default=0.02, metavar="MM", help="scallop height (default 0.02)")
+    command.add_argument("--pattern", choices=list(PATTERNS), default="fermat",
+                         help="tool path pattern: fermat (one iso-scallop spiral), zigzag or contour")
+    add_path_arguments(command)
+    command.add_argument("--zigzag-angle", type=float, metavar="DEG",
+                         help="zigzag passes along this direction of the program's XY plane, from +X "
+                              "(default: across each patch's narrowest width)")
+    command.add_argument("--zigzag-stepover", choices=["scallop", "constant"], default="scallop",
+                         help="zigzag plane steps: holding the scallop on the whole patch (default), "
+                              "or the flat gap everywhere")
     command.add_argument("--post", choices=["linuxcnc", "grbl"], default="linuxcnc",
                          help="FreeCAD post-processor (default linuxcnc)")
-    command.add_argument("--feed", type=float, default=500.0, metavar="MM/MIN", help="cutting feed (default 500)")
     command.add_argument("--spindle", type=float, default=12000.0, metavar="RPM", help="default 12000")
+    command.add_argument("--out", default=".", metavar="DIR", help="output folder (default: here)")
+
+
+def add_path_arguments(command) -> None:
+    command.add_argument("--scallop", type=float, default=0.02, metavar="MM", help="scallop height (default 0.02)")
+    command.add_argument("--feed", type=float, default=500.0, metavar="MM/MIN", help="cutting feed (default 500)")
     command.add_argument("--heat-iterations", type=int, default=3, help="heat-method rounds (default 3)")
     command.add_argument("--refine-iterations", type=int, default=20, help="path refinement iterations (default 20)")
     command.add_argument("--point-spacing", type=float, default=0.1, metavar="MM",
                          help="distance between path points (default 0.1)")
-    command.add_argument("--out", default=".", metavar="DIR", help="output folder (default: here)")
 
 
 def parser() -> argparse.ArgumentParser:
@@ -435,6 +597,35 @@ def parser() -> argparse.ArgumentParser:
     finish.add_argument("--shank-diameter", type=float, metavar="MM", help="default: the ball's diameter")
     add_finishing_arguments(finish)
     finish.set_defaults(run=cmd_finish)
+    compare = sub.add_parser("compare", help="Fermat spiral, zigzag and contour-parallel finishing of the "
+                             "same patches, measured alike (the paper's Table 2 and figure 16)")
+    add_accessibility_arguments(compare)
+    add_setups_arguments(compare)
+    add_path_arguments(compare)
+    which = compare.add_mutually_exclusive_group()
+    which.add_argument("--patch", type=int, metavar="K", help="patch number (1 = first; default: the largest)")
+    which.add_argument("--all", action="store_true", help="every patch, and their totals")
+    add_machine_arguments(compare)
+    compare.add_argument("--zigzag-stepover", choices=["scallop", "constant", "both"], default="scallop",
+                         help="zigzag plane steps holding the scallop everywhere (default), the flat gap "
+                              "everywhere, or both (zigzag-constant shown as K)")
+    compare.add_argument("--png", metavar="DIR", help="scallop maps and residual histogram per patch")
+    compare.add_argument("--json", action="store_true", help="print the tables as JSON")
+    compare.set_defaults(run=cmd_compare)
+    measure = sub.add_parser("measure", help="read a carve's programs back and measure them against the "
+                             "part: runs, sharp turns, time, simulated scallop, gouge")
+    measure.add_argument("sheet", help="the <stem>-setups.json that dscarver carve or finish wrote "
+                         "(its programs beside it)")
+    measure.add_argument("mesh", help="the part (or surface), as given to carve")
+    measure.add_argument("--object", help="the part's name or label inside a .FCStd document")
+    measure.add_argument("--scale-to", type=float, metavar="MM", help="as given to carve")
+    measure.add_argument("--feed", type=float, default=500.0, metavar="MM/MIN",
+                         help="feed where a program sets none (default 500)")
+    add_machine_arguments(measure)
+    measure.add_argument("--sample-spacing", type=float, default=0.1, metavar="MM",
+                         help="one residual sample per MM x MM of surface (default 0.1)")
+    measure.add_argument("--json", action="store_true", help="print the summary as JSON")
+    measure.set_defaults(run=cmd_measure)
     return top
 
 

@@ -145,3 +145,108 @@ def setups_figure(result, path: str, dpi: int = 110) -> str:
     figure.savefig(path, dpi=dpi)
     plt.close(figure)
     return path
+
+
+RESIDUAL_MAP = "turbo"
+
+
+def draw_runs(ax, runs, axis, title: str) -> None:
+    """Cutting runs seen along the tool axis; retractions dotted, the entry a green dot."""
+    from .core.kinematics import rotation_to_z
+
+    turn = rotation_to_z(axis)
+    flat = [np.asarray(r) @ turn.T for r in runs]
+    for k, run in enumerate(flat):
+        ax.plot(run[:, 0], run[:, 1], lw=0.3, color=plt.cm.tab10(k % 10))
+        if k:
+            ax.plot([flat[k - 1][-1, 0], run[0, 0]], [flat[k - 1][-1, 1], run[0, 1]], ":", lw=0.6, color="grey")
+    if flat:
+        ax.plot(*flat[0][0, :2], "o", color="green", ms=4)
+    ax.set_title(title, fontsize=9)
+    ax.set_aspect("equal")
+    ax.axis("off")
+
+
+def draw_residual(ax, residual, axis, target: float, pixels: int = 500):
+    """The simulated residual seen along the tool axis: per pixel the largest height among the
+    samples falling in it, 0 to 2 x target (white: no sample)."""
+    from .core.kinematics import rotation_to_z
+
+    flat = residual.points @ rotation_to_z(axis).T
+    lo, hi = flat[:, :2].min(axis=0), flat[:, :2].max(axis=0)
+    size = float(max(hi - lo)) / pixels
+    shape = tuple(np.maximum(1, np.ceil((hi - lo) / size).astype(int) + 1))[::-1]
+    col, row = ((flat[:, :2] - lo) / size).astype(int).T
+    image = np.full(shape, -np.inf)
+    np.maximum.at(image, (row, col), np.clip(residual.heights, 0.0, 2.0 * target))
+    image[~np.isfinite(image)] = np.nan
+    shown = ax.imshow(image, origin="lower", cmap=RESIDUAL_MAP, vmin=0.0, vmax=2.0 * target,
+                      extent=(lo[0], lo[0] + shape[1] * size, lo[1], lo[1] + shape[0] * size),
+                      interpolation="nearest")
+    ax.set_aspect("equal")
+    ax.axis("off")
+    return shown
+
+
+PATTERN_TITLES = {"fermat": "Fermat spiral", "zigzag": "zigzag", "zigzag-constant": "zigzag, constant stepover",
+                  "contour": "contour-parallel"}
+
+
+def comparison_figure(comparison, path: str, dpi: int = 100) -> str:
+    """Figure 16 of the paper for one patch: each pattern's path (top) and its scallop-height map
+    (bottom), the same colour scale for all."""
+    patterns = list(comparison.measurements)
+    figure, axes = plt.subplots(2, len(patterns), figsize=(5 * len(patterns), 10), squeeze=False)
+    shown = None
+    for column, pattern in enumerate(patterns):
+        m, p = comparison.measurements[pattern], comparison.paths[pattern]
+        row = m.row()
+        draw_runs(axes[0, column], p.runs("tips"), comparison.axis,
+                  f"{PATTERN_TITLES.get(pattern, pattern)}: {m.segments} run{'s' if m.segments > 1 else ''}, "
+                  f"{m.length_mm / 1000:.2f} m, {m.time_s / 60:.1f} min\n"
+                  f"sharp turns {100 * m.sharp_share:.1f}%")
+        shown = draw_residual(axes[1, column], m.residual, comparison.axis, comparison.target)
+        axes[1, column].set_title(f"scallop max {row['scallop_max_mm']:.3f}, mean {row['scallop_mean_mm']:.4f} mm\n"
+                                  f"within 1.1 x target {100 * row['within_1.1_target']:.1f}%", fontsize=9)
+    figure.subplots_adjust(left=0.02, right=0.98, top=0.9, bottom=0.1, hspace=0.15, wspace=0.05)
+    bar = figure.add_axes([0.3, 0.05, 0.4, 0.015])
+    figure.colorbar(shown, cax=bar, orientation="horizontal").set_label(
+        f"simulated scallop height, mm (target {comparison.target:g}), seen along the tool axis", fontsize=8)
+    figure.suptitle(f"{comparison.surface.name}: patterns at the same scallop target", fontsize=11)
+    save_compact(figure, path, dpi)
+    return path
+
+
+def save_compact(figure, path: str, dpi: int) -> None:
+    """A 256-colour PNG: the scallop maps' pixel noise makes full-colour files five times larger."""
+    import io
+
+    from PIL import Image
+
+    buffer = io.BytesIO()
+    figure.savefig(buffer, dpi=dpi, format="png")
+    plt.close(figure)
+    buffer.seek(0)
+    Image.open(buffer).convert("RGB").quantize(256, method=Image.Quantize.MEDIANCUT).save(path, optimize=True)
+
+
+def histogram_figure(comparison, path: str, dpi: int = 100) -> str:
+    """Share of the patch per residual bin (units of the target), one bar per pattern."""
+    edges = ["0", ".25", ".5", ".75", "1", "1.1", "1.25", "1.5", "2", "inf"]
+    labels = [f"{a}-{b}" for a, b in zip(edges[:-1], edges[1:])]
+    figure, ax = plt.subplots(figsize=(9, 4))
+    patterns = list(comparison.measurements)
+    width = 0.8 / len(patterns)
+    for k, pattern in enumerate(patterns):
+        counts = np.asarray(comparison.measurements[pattern].row()["histogram"], dtype=float)
+        ax.bar(np.arange(len(counts)) + (k - (len(patterns) - 1) / 2) * width, 100 * counts / counts.sum(),
+               width, label=PATTERN_TITLES.get(pattern, pattern))
+    ax.set_xticks(np.arange(len(labels)), labels, fontsize=8)
+    ax.set_xlabel("simulated scallop height / target")
+    ax.set_ylabel("% of the patch surface")
+    ax.legend()
+    ax.set_title(f"{comparison.surface.name}: residual at target {comparison.target:g} mm", fontsize=10)
+    figure.tight_layout()
+    figure.savefig(path, dpi=dpi)
+    plt.close(figure)
+    return path

@@ -175,12 +175,18 @@ def test_carve_writes_programs_sheet_report_and_document(tmp_path):
     assert "2 programs" in result.stdout and "wrote" in result.stdout
 
 
-def test_carve_three_axis_gives_a_setup_per_tool_axis(tmp_path):
-    model = tmp_path / "tee.stl"
+def carved_tee(folder, *options):
+    """(model file, setup sheet, report) of a quick carve of the sample tee into `folder`."""
+    model = folder / "tee.stl"
     run("sample-model", "tee", model)
-    result = run("carve", model, *QUICK_CARVE, "--kinematics", "3-axis", "--out", tmp_path)
+    result = run("carve", model, *QUICK_CARVE, *options, "--out", folder)
     assert result.returncode == 0, result.stderr
-    sheet = json.loads((tmp_path / "tee-setups.json").read_text())
+    return (model, json.loads((folder / "tee-setups.json").read_text()),
+            json.loads((folder / "tee-report.json").read_text()))
+
+
+def test_carve_three_axis_gives_a_setup_per_tool_axis(tmp_path):
+    _, sheet, _ = carved_tee(tmp_path, "--kinematics", "3-axis")
     assert sheet["kinematics"] == "3-axis"
     axes = [tuple(np.round(p["tool_axis"], 6)) for s in sheet["setups"] for p in s["patches"]]
     assert len(sheet["setups"]) == len(set(axes))
@@ -188,6 +194,27 @@ def test_carve_three_axis_gives_a_setup_per_tool_axis(tmp_path):
         program = gcode.parse((tmp_path / setup["program"]).read_text())
         assert np.isnan(program.end[:, 3:]).all()           # no A, B or C word anywhere
         assert len(program.cutting_runs()) == len(setup["patches"])
+
+
+def test_carve_with_the_contour_pattern_on_a_tilting_table(tmp_path):
+    model, sheet, report = carved_tee(tmp_path, "--pattern", "contour")
+    runs = 0
+    for setup in sheet["setups"]:
+        program = gcode.parse((tmp_path / setup["program"]).read_text())
+        rotary = program.rotary_changes()
+        assert np.all(program.motion[rotary] == 0)              # the table turns only on G0
+        runs += len(program.cutting_runs())
+    assert runs == report["cutting_runs"] >= report["patches"]
+    assert all(p["name"].startswith("Contour finish") for p in report["patch_list"])
+    # Read back and measured against the part: the target holds wherever the setups reach.
+    measured = run("measure", tmp_path / "tee-setups.json", model, "--sample-spacing", 0.2, "--json")
+    assert measured.returncode == 0, measured.stderr
+    summary = json.loads(measured.stdout)
+    assert summary["segments"] == runs and len(summary["programs"]) == len(sheet["setups"])
+    assert summary["within_1.1_target"] > 0.9 and summary["gouge_mm"] < 3e-3
+    assert summary["time_s"] > sum(p["path_length_mm"] for p in summary["programs"]) / (500 / 60.0)
+    bad = run("measure", model, model)
+    assert bad.returncode == 2 and "setup sheet" in bad.stderr and "Traceback" not in bad.stderr
 
 
 def test_finish_an_open_relief_from_one_axis(tmp_path):
@@ -213,3 +240,48 @@ def test_finish_bad_input_exits_2_with_the_problem(tmp_path, arguments, message)
     result = run("finish", relief, *arguments, "--out", tmp_path)
     assert result.returncode == 2, result.stdout + result.stderr
     assert message in result.stderr and "Traceback" not in result.stderr
+
+
+def test_finish_with_the_zigzag_pattern_writes_a_program_of_several_passes(tmp_path):
+    relief = tmp_path / "relief.stl"
+    run("sample-model", "relief", relief)
+    result = run("finish", relief, "--axis", "0,0,1", "--pattern", "zigzag", "--scallop", 0.2,
+                 "--point-spacing", 0.2, "--out", tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert "zigzag passes" in result.stderr
+    program = gcode.parse((tmp_path / "relief-setup1.nc").read_text())
+    cut = np.vstack(program.cutting_runs())
+    report = json.loads((tmp_path / "relief-report.json").read_text())
+    assert report["patch_list"][0]["cutting_runs"] == len(program.cutting_runs())
+    assert len(cut) > 1000
+
+
+def test_compare_prints_table_2_and_writes_the_scallop_maps(tmp_path):
+    part = tmp_path / "blob.stl"
+    run("sample-model", "blob", part)
+    result = run("compare", part, "--cells", 400, "--directions", 250, "--orientations", 150,
+                 "--scallop", 0.15, "--refine-iterations", 5, "--point-spacing", 0.15, "--png", tmp_path,
+                 "--zigzag-stepover", "both", "--json")
+    assert result.returncode == 0, result.stderr
+    (table,) = json.loads(result.stdout)
+    rows = table["patterns"]
+    assert set(rows) == {"fermat", "zigzag", "zigzag-constant", "contour"}
+    assert rows["zigzag-constant"]["path_length_mm"] < rows["zigzag"]["path_length_mm"]
+    assert rows["fermat"]["segments"] == 1
+    for name, row in rows.items():
+        assert row["time_s"] > 0 and 0 <= row["sharp_turns"] < 0.3
+        if name != "zigzag-constant":        # the flat gap everywhere misses the target on slopes
+            assert row["within_1.1_target"] > 0.9, (name, row)
+    assert rows["zigzag-constant"]["within_1.1_target"] < rows["zigzag"]["within_1.1_target"]
+    stem = table["patch"].replace(" ", "_")
+    for suffix in ("scallop", "histogram"):
+        picture = tmp_path / f"{stem}-{suffix}.png"
+        assert picture.is_file() and picture.stat().st_size > 10_000
+    text = run("compare", part, "--cells", 400, "--directions", 250, "--orientations", 150,
+               "--scallop", 0.15, "--refine-iterations", 5, "--point-spacing", 0.15, "--patch", 1)
+    assert text.returncode == 0, text.stderr
+    lines = text.stdout.splitlines()
+    assert lines[0].split() == ["patch", "#sgZ", "#sgC", "#sgF", "%tnZ", "%tnC", "%tnF", "t_Z", "t_C", "t_F"]
+    assert lines[1].split()[:3] == ["blob", "patch", "1"] and "within 1.1" not in lines[1]
+    bad = run("compare", part, "--cells", 400, "--directions", 250, "--orientations", 150, "--patch", 99)
+    assert bad.returncode == 2 and "there is no patch 99" in bad.stderr and "Traceback" not in bad.stderr

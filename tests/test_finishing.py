@@ -188,7 +188,7 @@ def test_bad_input_is_refused_with_a_clear_message():
     with pytest.raises(InputError, match="no length"):
         finish_surface(surface, [0, 0, 0], BALL)
     with pytest.raises(InputError, match="unknown pattern"):
-        FinishSettings(pattern="zigzag")
+        FinishSettings(pattern="spiral")
 
 
 def test_the_flat_field_is_the_distance_to_the_boundary_everywhere():

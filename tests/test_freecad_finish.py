@@ -17,10 +17,11 @@ import FreeCAD
 
 from dscarver_wb.app import cam, fermat_finish
 from dscarver_wb.app.carve import CarveOptions, carve_document, finish_document, write_outputs
-from dscarver_wb.core import gcode
+from dscarver_wb.core import gcode, measurement
 from dscarver_wb.core.errors import DSCarverError
 from dscarver_wb.core.finishing import FinishSettings, finish_patch
 from dscarver_wb.core.kinematics import rotary_matrix
+from dscarver_wb.core.mesh import TriMesh
 from dscarver_wb.core.sample_models import blob, relief
 from dscarver_wb.core.spatial import NearestPoints
 
@@ -167,6 +168,86 @@ class TestCarveThreeAxisGrbl(CarvedBlob):
             for patch in setup["patches"]:
                 self.assertTrue(np.allclose(turn @ patch["tool_axis"], [0, 0, 1], atol=1e-9))
                 self.assertEqual((patch["a"], patch["c"]), (0.0, 0.0))
+
+
+def holed_relief() -> TriMesh:
+    """The relief with its highest hill's top cut out: passes must go round the hole."""
+    surface = relief(31)
+    centres = surface.vertices[surface.faces].mean(axis=1)
+    keep = np.hypot(centres[:, 0] - 8, centres[:, 1] - 6) > 7.0
+    used, faces = np.unique(surface.faces[keep], return_inverse=True)
+    return TriMesh(surface.vertices[used], faces.reshape(-1, 3), "holed relief")
+
+
+class TestConventionalPatterns(unittest.TestCase):
+    """Zigzag and contour-parallel in the same operation: programs through FreeCAD's post with
+    several cutting runs, rapid traverses clear of the part, and the target met as measured from
+    the G-code and setup sheet."""
+
+    def test_zigzag_and_contour_programs_retract_clear_and_meet_the_target(self):
+        surface = holed_relief()
+        radius = 2.0
+        for pattern, label in (("zigzag", "ZigZag"), ("contour", "ContourParallel")):
+            carving = finish_document(surface, (0, 0, 1), options(pattern=pattern))
+            folder = tempfile.mkdtemp(prefix="dscarver-pattern-")
+            try:
+                (plan, job, (op,)), = carving.jobs
+                self.assertNotIn("Invalid", op.State, op.getStatusString())
+                self.assertEqual(op.Pattern, label)
+                self.assertTrue(op.Label.startswith({"zigzag": "Zigzag", "contour": "Contour"}[pattern]))
+                write_outputs(carving, folder, "holed.stl")
+                with open(os.path.join(folder, "holed-setups.json")) as handle:
+                    setup = json.load(handle)["setups"][0]
+                with open(os.path.join(folder, "holed-setup1.nc")) as handle:
+                    program = gcode.parse(handle.read())
+                runs = program.cutting_runs()
+                self.assertEqual(len(runs), op.CuttingRuns)
+                self.assertGreaterEqual(len(runs), 2, pattern)
+                rotation = np.asarray(setup["fixture"]["rotation"])
+                translation = np.asarray(setup["fixture"]["translation"])
+                part = surface.vertices @ rotation.T + translation
+                # Every rapid move across (after the first run) is above the part beside its track.
+                first_cut = int(np.flatnonzero(program.motion == 1)[0])
+                for k in range(first_cut, program.count):
+                    start, end = program.start(k)[:3], program.end[k, :3]
+                    if program.motion[k] != 0 or np.allclose(start[:2], end[:2]):
+                        continue
+                    d = end[:2] - start[:2]
+                    t = np.clip((part[:, :2] - start[:2]) @ d / (d @ d), 0, 1)
+                    beside = np.linalg.norm(part[:, :2] - (start[:2] + t[:, None] * d), axis=1) < radius + 0.5
+                    self.assertGreater(min(start[2], end[2]), part[beside, 2].max(), f"{pattern}: line {program.line[k]}")
+                # Measured from the G-code and the sheet alone, as a machinist's check would.
+                m = measurement.measure_program(program, rotation, translation, surface, surface, radius,
+                                                SCALLOP, sample_spacing=0.15, sharp_count=5000)
+                self.assertEqual(m.segments, op.CuttingRuns)
+                self.assertGreater(m.residual.share_within(1.1), 0.95, pattern)
+                self.assertLess(m.gouge_mm, 3e-3)
+                # The same as measuring the operation's own path.
+                own = measurement.measure_path(op.Proxy.path, surface, radius=radius, sample_spacing=0.15,
+                                               sharp_count=5000)
+                self.assertAlmostEqual(own.length_mm, m.length_mm, delta=0.01 * m.length_mm)
+                # The time model of the path is the time of the program the post wrote (which adds
+                # the approach from ClearanceHeight and the longer first plunge).
+                self.assertAlmostEqual(own.time_s, m.time_s, delta=0.03 * m.time_s)
+                if pattern == "zigzag":
+                    # Passes along the asked direction of the program's XY plane.
+                    for angle, along in ((0.0, 0), (90.0, 1)):
+                        op.ZigZagAutoAngle, op.ZigZagAngle = False, angle
+                        carving.document.recompute()
+                        self.assertNotIn("Invalid", op.State, op.getStatusString())
+                        moves = np.vstack([np.diff(run, axis=0) for run in
+                                           gcode.parse(op.Path.toGCode()).cutting_runs()])
+                        moves = moves[np.linalg.norm(moves[:, :2], axis=1) > 1e-6]
+                        share = np.abs(moves[:, along]) / np.linalg.norm(moves[:, :2], axis=1)
+                        self.assertGreater(np.median(share), 0.98, angle)
+                # Switching the pattern back is a property change and a recompute.
+                op.Pattern = "FermatSpiral"
+                carving.document.recompute()
+                self.assertNotIn("Invalid", op.State, op.getStatusString())
+                self.assertEqual(op.CuttingRuns, 1)
+            finally:
+                FreeCAD.closeDocument(carving.document.Name)
+                shutil.rmtree(folder, ignore_errors=True)
 
 
 class TestFinishOperationInput(unittest.TestCase):

@@ -124,7 +124,7 @@ def create_job(document, name: str, model_points: np.ndarray, controller):
 
 
 def carve_jobs(document, setups_obj, controller_factory, kinematics: str, **op_values) -> list:
-    """One Job per plan with one Fermat finish per patch; `controller_factory(job_name)` makes
+    """One Job per plan with one finishing operation per patch; `controller_factory(job_name)` makes
     each Job's tool controller. Returns [(JobPlan, job, [ops])]."""
     decomposition = setups_obj.Proxy.result(setups_obj)
     V = decomposition.accessibility.mesh.vertices

@@ -34,6 +34,7 @@ class CarveOptions:
     flute_length: float | None = None
     shank_diameter: float | None = None
     scallop: float = 0.02
+    pattern: str = "fermat"         # fermat, zigzag or contour (core.finishing.PATTERNS)
     post: str = "linuxcnc"
     kinematics: str = "xyzac-trt"
     feed: float = 500.0             # mm/min, the paper's cutting feed
@@ -45,10 +46,18 @@ class CarveOptions:
     def check(self) -> None:
         if self.kinematics not in KINEMATICS:
             raise InputError(f"unknown kinematics '{self.kinematics}'", None, "choose " + " or ".join(KINEMATICS))
+        if self.pattern not in fermat_finish.PATTERN_OF.values():
+            raise InputError(f"unknown pattern '{self.pattern}'", None,
+                             "choose " + ", ".join(fermat_finish.PATTERN_OF.values()))
         if self.post not in cam.POSTS:
             raise InputError(f"unknown post-processor '{self.post}'", None, "choose " + " or ".join(cam.POSTS))
         if not self.feed > 0 or not self.spindle > 0:
             raise InputError("feed and spindle speed must be positive", None, "e.g. --feed 500")
+
+    def op_values(self) -> dict:
+        """Finishing-operation properties these options set."""
+        label = next(k for k, v in fermat_finish.PATTERN_OF.items() if v == self.pattern)
+        return {"ScallopHeight": self.scallop, "Pattern": label, **self.finish}
 
     @property
     def flutes(self) -> float:
@@ -108,7 +117,7 @@ def carve_document(mesh, options: CarveOptions, listener=None, name: str = "DSCa
         timings["accessibility_s"] = sum(analysis.Proxy.result(analysis).timings.values())
         timings["setups_s"] = time.perf_counter() - started - timings["accessibility_s"]
         jobs = cam.carve_jobs(document, decomposition, _controller_factory(document, options),
-                              options.kinematics, ScallopHeight=options.scallop, **options.finish)
+                              options.kinematics, **options.op_values())
         started = time.perf_counter()
         recompute(document, [op for _, _, ops in jobs for op in ops], listener)
         timings["toolpaths_s"] = time.perf_counter() - started
@@ -133,7 +142,7 @@ def finish_document(mesh, axis, options: CarveOptions, listener=None, name: str 
         controller = _controller_factory(document, options)(plan.name)
         job = cam.create_job(document, plan.name, mesh.vertices @ rotation.T + translation, controller)
         op = fermat_finish.create(job, controller, surface=surface, axis=axis, name="Setup1Surface",
-                                  ScallopHeight=options.scallop, Kinematics="3-Axis", **options.finish)
+                                  Kinematics="3-Axis", **options.op_values())
         started = time.perf_counter()
         recompute(document, [op], listener)
     except Exception:

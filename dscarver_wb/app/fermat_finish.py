@@ -1,4 +1,5 @@
-"""`DSCarver Fermat Finish`: an iso-scallop Fermat-spiral finishing operation in FreeCAD's CAM model.
+"""`DSCarver Fermat Finish`: a finishing operation in FreeCAD's CAM model, the iso-scallop Fermat
+spiral by default, or the zigzag and contour-parallel patterns it is compared with (Pattern).
 
 A Path::FeaturePython in the ObjectOp model (tool controller, heights, coolant; FreeCAD's posts
 write its G-code). One operation finishes one patch of a `DSCarver Setups` object, or a given open
@@ -6,7 +7,10 @@ surface (a Mesh::Feature or Part faces) along a given tool axis. Its commands ar
 frame of its Job: for xyzac-trt the setup's fixture with the table at the patch's A and C, set by
 G0 moves before any cutting; for 3-axis a fixture of its own that turns the tool axis to +Z. The
 programmed X, Y, Z are the tool tip; the cutter comes down from ClearanceHeight along the tool
-axis, plunges from SafeHeight at the vertical feed, cuts one continuous run and leaves the same way.
+axis, plunges from SafeHeight at the vertical feed and cuts the first run (the whole patch for a
+Fermat spiral). Between runs it rises by G0 to 2 mm above the height that clears the part along
+the traverse (at least SafeHeight), crosses, comes down to 2 mm above the next run and plunges at
+the vertical feed. After the last run it leaves along the axis.
 """
 
 from __future__ import annotations
@@ -29,7 +33,9 @@ from .toolbits import cutter_from_tool_controller
 
 TYPE_NAME = "DSCarver Fermat Finish"
 OPERATION_NAME = "DSCarverFermatFinish"   # the op's name to FreeCAD's setup sheets
-PATTERNS = ["FermatSpiral"]
+PATTERNS = ["FermatSpiral", "ZigZag", "ContourParallel"]
+PATTERN_OF = {"FermatSpiral": "fermat", "ZigZag": "zigzag", "ContourParallel": "contour"}
+LABEL_OF = {"FermatSpiral": "Fermat finish", "ZigZag": "Zigzag finish", "ContourParallel": "Contour finish"}
 KINEMATICS = ["XYZAC-TRT", "3-Axis"]
 APPROACH_MM = 2.0      # SafeHeight above the entry point by default
 
@@ -41,8 +47,17 @@ INPUTS = [
      "of a Part shape (all of them when none are picked)", None),
     ("App::PropertyVector", "SurfaceAxis", "Patch",
      "Tool axis (tip to spindle) for the Surface, in document coordinates", FreeCAD.Vector(0, 0, 1)),
-    ("App::PropertyEnumeration", "Pattern", "Finish", "Tool path pattern", None),
+    ("App::PropertyEnumeration", "Pattern", "Finish",
+     "FermatSpiral: one continuous iso-scallop spiral; ZigZag: parallel passes in planes through the "
+     "tool axis; ContourParallel: offsets of the patch boundary. All hold ScallopHeight", None),
     ("App::PropertyLength", "ScallopHeight", "Finish", "Largest residual height between passes", 0.02),
+    ("App::PropertyEnumeration", "ZigZagStepover", "Finish",
+     "ZigZag: Scallop steps the planes so that ScallopHeight holds on the whole patch (dense on "
+     "slopes); Constant steps them by the flat gap everywhere", None),
+    ("App::PropertyBool", "ZigZagAutoAngle", "Finish",
+     "ZigZag: run the passes across the patch's narrowest width (else along ZigZagAngle)", True),
+    ("App::PropertyAngle", "ZigZagAngle", "Finish",
+     "ZigZag: direction of the passes in this program's XY plane, from +X", 0.0),
     ("App::PropertyEnumeration", "Kinematics", "Finish",
      "XYZAC-TRT: table-tilting A/C machine, A/C positioned by G0; 3-Axis: no rotary words", None),
     ("App::PropertyInteger", "HeatIterations", "Finish", "Rounds of the nonhomogeneous heat method", 3),
@@ -50,7 +65,7 @@ INPUTS = [
     ("App::PropertyLength", "PointSpacing", "Finish", "Distance between path points", 0.1),
 ]
 RESULTS = [
-    ("App::PropertyLength", "PathLength", "Length of the cutting run"),
+    ("App::PropertyLength", "PathLength", "Length of the cutting runs"),
     ("App::PropertyInteger", "CuttingRuns", "Cutting runs between retractions (1 for a Fermat spiral)"),
     ("App::PropertyInteger", "Points", "Cutter locations"),
     ("App::PropertyAngle", "AAngle", "A position of the table for this patch"),
@@ -65,7 +80,7 @@ RESULTS = [
 
 
 def _enumerations():
-    return {"Pattern": PATTERNS, "Kinematics": KINEMATICS}
+    return {"Pattern": PATTERNS, "Kinematics": KINEMATICS, "ZigZagStepover": ["Scallop", "Constant"]}
 
 
 class ObjectFermatFinish(PathOp.ObjectOp):
@@ -103,10 +118,17 @@ class ObjectFermatFinish(PathOp.ObjectOp):
         return None
 
     # --- inputs
-    def settings(self, obj) -> FinishSettings:
-        return FinishSettings(scallop=obj.ScallopHeight.Value, pattern="fermat",
+    def settings(self, obj, M=None) -> FinishSettings:
+        """The core settings; M turns part directions into this program's frame."""
+        M = np.eye(3) if M is None else M
+        direction = None
+        if not obj.ZigZagAutoAngle:
+            angle = np.radians(obj.ZigZagAngle.Value)
+            direction = tuple(M.T @ [np.cos(angle), np.sin(angle), 0.0])
+        return FinishSettings(scallop=obj.ScallopHeight.Value, pattern=PATTERN_OF[obj.Pattern],
                               heat_iterations=obj.HeatIterations, refine_iterations=obj.RefineIterations,
-                              point_spacing=obj.PointSpacing.Value)
+                              point_spacing=obj.PointSpacing.Value, raster_direction=direction,
+                              zigzag_stepover=obj.ZigZagStepover.lower())
 
     def cutter(self, obj):
         if obj.ToolController is None:
@@ -150,6 +172,7 @@ class ObjectFermatFinish(PathOp.ObjectOp):
             self._execute(obj)
         except DSCarverError as exc:
             self.commandlist = []
+            self.path = None
             self._clear(obj)
             FreeCAD.Console.PrintError(f"{obj.Label}: {exc}\n")
             raise
@@ -158,10 +181,10 @@ class ObjectFermatFinish(PathOp.ObjectOp):
         surface, part, axis, rotation, translation, a, c, kinematics = self.plan(obj)
         cutter = self.cutter(obj)
         self._check_tool(obj, cutter)
-        result = finish_surface(surface, axis, cutter, self.settings(obj), part=part,
-                                progress=lambda stage, fraction: progress.report(f"{obj.Label}: {stage}", fraction))
         M, b, fixture_rotation, fixture_translation = program_frame(rotation, translation, a, c,
                                                                     kinematics, part.vertices)
+        result = finish_surface(surface, axis, cutter, self.settings(obj, M), part=part,
+                                progress=lambda stage, fraction: progress.report(f"{obj.Label}: {stage}", fraction))
         tips = result.locations.tips @ M.T + b
         needed = _clear_height(part.vertices, M, b, fixture_rotation, fixture_translation, kinematics)
         clearance, safe = obj.ClearanceHeight.Value, obj.SafeHeight.Value
@@ -173,7 +196,8 @@ class ObjectFermatFinish(PathOp.ObjectOp):
             raise InputError(f"SafeHeight {safe:g} mm must lie between the entry point "
                              f"({tips[0, 2]:.3f} mm) and ClearanceHeight ({clearance:g} mm)", obj.Label,
                              f"set SafeHeight to about {tips[0, 2] + APPROACH_MM:.1f} mm")
-        self._emit(obj, tips, a, c, kinematics, clearance, safe, result)
+        self._emit(obj, result, M, b, a, c, kinematics, clearance, safe)
+        self.path = result          # in memory, for measuring (not saved with the document)
         self._store(obj, result, a, c, kinematics, fixture_rotation, fixture_translation, len(surface.faces))
 
     def _check_tool(self, obj, cutter):
@@ -185,22 +209,31 @@ class ObjectFermatFinish(PathOp.ObjectOp):
                                  obj.Label, "pick the matching tool controller, or recompute the "
                                  "analysis for this tool (link it as its ToolController)")
 
-    def _emit(self, obj, tips, a, c, kinematics, clearance, safe, result):
+    def _emit(self, obj, result, M, b, a, c, kinematics, clearance, safe):
         add = self.commandlist.append
-        add(Path.Command(f"(DSCarver Fermat spiral: scallop {obj.ScallopHeight.Value:g} mm, "
-                         f"{result.length:.1f} mm, one cutting run)"))
+        runs = [tips @ M.T + b for tips in result.runs("tips")]
+        # Heights along the tool axis are program Z minus b_z (M's last row is the axis).
+        traverses = [min(clearance, max(safe, h + b[2] + APPROACH_MM)) for h in result.link_heights]
+        add(Path.Command(f"(DSCarver {LABEL_OF[obj.Pattern].lower()}: scallop {obj.ScallopHeight.Value:g} mm, "
+                         f"{result.length:.1f} mm, {len(runs)} cutting run{'s' if len(runs) > 1 else ''})"))
         add(Path.Command("G0", {"Z": clearance}))
         if kinematics == "xyzac-trt":
             add(Path.Command(f"(tilt the table: A {a:.3f} C {c:.3f})"))
             add(Path.Command("G0", {"A": round(a, 4), "C": round(c, 4)}))
-        x0, y0, z0 = (float(v) for v in tips[0])
-        add(Path.Command("G0", {"X": x0, "Y": y0}))
-        add(Path.Command("G0", {"Z": safe}))
-        add(Path.Command("G1", {"Z": z0, "F": self.vertFeed}))
         feed = self.horizFeed
-        for x, y, z in tips[1:].tolist():
-            add(Path.Command("G1", {"X": x, "Y": y, "Z": z, "F": feed}))
-        add(Path.Command("G1", {"Z": max(safe, float(tips[-1, 2]) + APPROACH_MM), "F": self.vertFeed}))
+        for k, run in enumerate(runs):
+            x0, y0, z0 = (float(v) for v in run[0])
+            if k == 0:
+                add(Path.Command("G0", {"X": x0, "Y": y0}))
+                add(Path.Command("G0", {"Z": safe}))
+            else:
+                add(Path.Command("G0", {"Z": traverses[k - 1]}))
+                add(Path.Command("G0", {"X": x0, "Y": y0}))
+                add(Path.Command("G0", {"Z": min(traverses[k - 1], z0 + APPROACH_MM)}))
+            add(Path.Command("G1", {"Z": z0, "F": self.vertFeed}))
+            for x, y, z in run[1:].tolist():
+                add(Path.Command("G1", {"X": x, "Y": y, "Z": z, "F": feed}))
+        add(Path.Command("G1", {"Z": max(safe, float(runs[-1][-1, 2]) + APPROACH_MM), "F": self.vertFeed}))
 
     def _store(self, obj, result, a, c, kinematics, rotation, translation, faces):
         summary = result.summary()
@@ -256,7 +289,8 @@ def create(job, tool_controller, setups=None, patch: int = 1, surface=None, axis
     obj.SurfaceAxis = FreeCAD.Vector(*map(float, axis))
     for key, value in values.items():
         setattr(obj, key, value)
-    obj.Label = f"Fermat finish patch {patch}" if surface is None else f"Fermat finish {obj.Surface[0].Label}"
+    what = LABEL_OF[obj.Pattern]
+    obj.Label = f"{what} patch {patch}" if surface is None else f"{what} {obj.Surface[0].Label}"
     set_default_heights(obj)
     return obj
 

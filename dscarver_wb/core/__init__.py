@@ -23,9 +23,14 @@ Pipeline order of the modules:
     isolines    its level loops (marching triangles)
     fermat      one connected Fermat spiral through the loops
     pathrefine  smoothing, attraction and repulsion of the path on the surface
+    links       moves between passes that stay on the surface; retraction heights
+    contourparallel  the conventional alternative: one pass per loop, linked inward
+    zigzag      the other one: plane sections at a scallop-holding spacing, linked end to end
     cutterlocation  ball centres and tips, gouge- and collision-free
-    finishing   the patch pipeline: refine, field, spiral, refinement, cutter locations
+    finishing   the patch pipeline: refine, field, pattern, refinement, cutter locations
     gcode       reading programs back (moves, rotary words, cutting runs)
+    planner     machining time under acceleration and junction limits (as grbl's)
+    measurement residual, gouge, segments, sharp turns, time of a path or a program; comparison
     sample_models  built-in freeform parts for demos and offline tests
 
 Nothing here imports FreeCAD.

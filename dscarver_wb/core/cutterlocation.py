@@ -41,10 +41,17 @@ class CutterLocations:
     inserted: np.ndarray    # (n,) bool: added between two locations to keep a move clear
     collision_lifts: int    # locations lifted to free the shank or holder
     min_clearance: float    # smallest distance centre-to-part minus R over locations and moves
+    runs: np.ndarray        # (n,) cutting run of each location; moves between runs are retractions
 
     @property
     def count(self) -> int:
         return len(self.centres)
+
+    def run_slices(self) -> list[slice]:
+        """Index ranges of the cutting runs, in order."""
+        starts = np.flatnonzero(np.diff(self.runs)) + 1
+        bounds = np.concatenate([[0], starts, [len(self.runs)]]).tolist()
+        return [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
 
 
 def _to_contact(surface: NearestPoints, centres: np.ndarray, axis: np.ndarray, radius: float,
@@ -113,7 +120,10 @@ def _lowest_lift(centres, index, axis, escape, clear, bisections: int = 6) -> No
 
 
 def locate(contacts: np.ndarray, normals: np.ndarray, axis, cutter: Cutter, surface: NearestPoints,
-           scene: RayScene, clearance: float = 0.02) -> CutterLocations:
+           scene: RayScene, clearance: float = 0.02, runs: np.ndarray | None = None) -> CutterLocations:
+    """Cutter locations for the contact points; `runs` (n,) numbers the cutting runs (one by
+    default): the moves between two runs are retractions, planned elsewhere, and not checked."""
+    runs = np.zeros(len(contacts), dtype=np.int64) if runs is None else np.asarray(runs, dtype=np.int64)
     axis = np.asarray(axis, dtype=np.float64)
     axis = axis / np.linalg.norm(axis)
     R = cutter.ball_radius
@@ -130,7 +140,7 @@ def locate(contacts: np.ndarray, normals: np.ndarray, axis, cutter: Cutter, surf
     # Moves between locations (after any lift): each straight move is sampled at most
     # MOVE_SAMPLE apart; where one would cut in by more than MOVE_TOLERANCE, its deepest sample
     # becomes a location, moved out along the axis (and freed of the shank), until all are clear.
-    dirty = np.arange(len(centres) - 1)           # moves to check: all, then those next to changes
+    dirty = np.flatnonzero(runs[:-1] == runs[1:])   # moves to check: all, then those next to changes
     for round_ in range(MOVE_ROUNDS):
         if not len(dirty):
             break
@@ -154,7 +164,7 @@ def locate(contacts: np.ndarray, normals: np.ndarray, axis, cutter: Cutter, surf
             lifted += _lift_free(probe, raised, axis, e1, e2, R, escape)
             _clear_balls(surface, raised, axis, R, escape)
             centres[moved] = raised
-            dirty = _next_to(moved, len(centres))
+            dirty = _next_to(moved, runs)
             continue
         # The deepest cutting sample of each move becomes a location, raised to clear the part.
         depth = np.where(cut, R - d, -np.inf)
@@ -170,17 +180,19 @@ def locate(contacts: np.ndarray, normals: np.ndarray, axis, cutter: Cutter, surf
         centres = np.insert(centres, move + 1, fixed, axis=0)
         ideal_all = np.insert(ideal_all, move + 1, ideal_cut, axis=0)
         inserted = np.insert(inserted, move + 1, True)
-        dirty = _next_to(move + 1 + np.arange(len(move)), len(centres))   # where they landed
+        runs = np.insert(runs, move + 1, runs[move])
+        dirty = _next_to(move + 1 + np.arange(len(move)), runs)   # where they landed
     lift = (centres - ideal_all) @ axis
-    samples = np.vstack([centres, _move_samples(centres)[2]])
+    samples = np.vstack([centres, _move_samples(centres, np.flatnonzero(runs[:-1] == runs[1:]))[2]])
     margin = float((surface.nearest(samples)[0] - R).min()) if len(samples) else 0.0
-    return CutterLocations(centres, centres - R * axis, lift, inserted, lifted, margin)
+    return CutterLocations(centres, centres - R * axis, lift, inserted, lifted, margin, runs)
 
 
-def _next_to(points: np.ndarray, count: int) -> np.ndarray:
-    """The moves that start or end at the given locations."""
+def _next_to(points: np.ndarray, runs: np.ndarray) -> np.ndarray:
+    """The moves inside a run that start or end at the given locations."""
     moves = np.concatenate([points - 1, points])
-    return np.unique(moves[(moves >= 0) & (moves < count - 1)])
+    moves = np.unique(moves[(moves >= 0) & (moves < len(runs) - 1)])
+    return moves[runs[moves] == runs[moves + 1]]
 
 
 def _clear_balls(surface, centres, axis, radius, escape) -> None:

@@ -1,11 +1,15 @@
-"""Iso-scallop Fermat-spiral finishing of one patch under one tool axis (the paper's section 5).
+"""Finishing of one patch under one tool axis: the paper's iso-scallop Fermat spiral (section 5),
+or the conventional zigzag and contour-parallel patterns it is compared with (section 6).
 
     refine the patch well below the pass gap, carrying normals and curvature tensors
-    -> iso-scallop field (heat)            -> isoline loops (isolines)
-    -> one connected Fermat spiral (fermat) -> resampled, projected, refined (pathrefine)
-    -> cutter locations checked against the whole part (cutterlocation)
-Everything is in the part's frame, millimetres; the result knows how long the path is, where the
-ball does not fit (unmachinable area) and where locations had to be lifted (material left).
+    fermat:  iso-scallop field (heat) -> isoline loops (isolines) -> one connected Fermat spiral
+             (fermat) -> resampled, projected, refined (pathrefine)
+    contour: the same field and loops -> one pass per loop, linked inward (contourparallel)
+    zigzag:  plane sections at a scallop-holding spacing, linked end to end (zigzag)
+    -> cutter locations of every run checked against the whole part (cutterlocation)
+Everything is in the part's frame, millimetres; the result knows its cutting runs, how high each
+retraction between them must go, where the ball does not fit (unmachinable area) and where
+locations had to be lifted (material left).
 """
 
 from __future__ import annotations
@@ -16,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial import cKDTree
 
-from . import fermat, heat, isolines, pathrefine
+from . import contourparallel, fermat, heat, isolines, links, pathrefine, zigzag
 from .cells import random_surface_points
 from .curvature import principal_curvatures
 from .cutter import Cutter
@@ -28,7 +32,8 @@ from .scallop import check_scallop, flat_gap
 from .spatial import NearestPoints, RayScene
 from .topology import edge_table
 
-PATTERNS = ("fermat",)
+PATTERNS = ("fermat", "zigzag", "contour")
+RETRACT_MARGIN = 1.0    # mm beside the cutter's widest body a retraction's traverse must clear
 MAX_REFINED_FACES = 3_000_000
 
 
@@ -45,11 +50,18 @@ class FinishSettings:
     edge_ratio: float = 0.4         # refined edges (3 in 4) at most this times the flat gap
     margin: float = 0.95            # gaps are shrunk by this (the authors' choice)
     point_spacing: float = 0.1      # mm between path points
+    raster_direction: tuple | None = None   # zigzag passes along this direction (part frame,
+                                    # projected across the tool axis); None: across the narrowest width
+    zigzag_stepover: str = "scallop"  # scallop: plane steps that hold the target on the whole patch;
+                                    # constant: the flat gap everywhere (a conventional stepover)
     seed: int = 0
 
     def __post_init__(self):
         if self.pattern not in PATTERNS:
             raise InputError(f"unknown pattern '{self.pattern}'", None, "choose one of " + ", ".join(PATTERNS))
+        if self.zigzag_stepover not in zigzag.STEPOVERS:
+            raise InputError(f"unknown zigzag stepover '{self.zigzag_stepover}'", None,
+                             "choose " + " or ".join(zigzag.STEPOVERS))
         if not (0 < self.margin <= 1) or not (0 < self.edge_ratio <= 1):
             raise InputError("margin and edge ratio must lie in (0, 1]", None, "keep 0.95 and 0.4")
         if self.heat_iterations < 0 or self.refine_iterations < 0:
@@ -63,7 +75,7 @@ class FinishingPath:
     axis: np.ndarray                # tool axis, tip to spindle, part frame
     contacts: np.ndarray            # (n, 3) contact points on the patch
     normals: np.ndarray             # (n, 3)
-    locations: CutterLocations      # the ball centres and tips actually programmed
+    locations: CutterLocations      # the ball centres and tips actually programmed, with their runs
     surface: TriMesh                # the refined patch
     flat_gap: float
     gap_range: tuple                # (min, max) of the gap over the patch, mm
@@ -77,19 +89,33 @@ class FinishingPath:
     refine_iterations: int
     widest: float
     narrowest: float
+    pattern: str = "fermat"
+    scallop: float = 0.02           # the target, mm
+    passes: int = 0                 # isoline loops (fermat, contour) or plane sections (zigzag)
+    links: int = 0                  # steps between passes cut on the surface (zigzag, contour)
+    contact_runs: np.ndarray = None # (n,) run of each contact
+    link_heights: list = field(default_factory=list)  # per retraction: tip height along the axis
+                                    # that clears the part between the two runs, mm
     timings: dict = field(default_factory=dict)
+
+    def runs(self, which: str = "tips") -> list[np.ndarray]:
+        """The cutting runs as polylines of tips (or "centres")."""
+        points = getattr(self.locations, which)
+        return [points[s] for s in self.locations.run_slices()]
 
     @property
     def length(self) -> float:
-        return float(np.linalg.norm(np.diff(self.locations.tips, axis=0), axis=1).sum())
+        return float(sum(np.linalg.norm(np.diff(r, axis=0), axis=1).sum() for r in self.runs()))
 
     @property
     def cutting_runs(self) -> int:
-        return 1 if len(self.contacts) else 0
+        return len(self.locations.run_slices()) if len(self.contacts) else 0
 
     def summary(self) -> dict:
-        return {"points": int(self.locations.count), "path_length_mm": self.length,
-                "cutting_runs": self.cutting_runs, "loops": self.loops, "spirals": self.chains,
+        return {"pattern": self.pattern, "points": int(self.locations.count), "path_length_mm": self.length,
+                "cutting_runs": self.cutting_runs, "passes": self.passes, "links": self.links,
+                "retraction_heights_mm": [float(h) for h in self.link_heights],
+                "loops": self.loops, "spirals": self.chains,
                 "branches": self.branches, "flat_gap_mm": self.flat_gap,
                 "gap_range_mm": list(self.gap_range),
                 "unmachinable_area_mm2": self.unmachinable_area,
@@ -149,8 +175,9 @@ def _refine_patch(V, F, edge: float):
 
 def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSettings = FinishSettings(),
                    part: TriMesh | None = None, progress=None) -> FinishingPath:
-    """One continuous iso-scallop path over `surface` (an open, connected patch) along the tool
-    axis; locations are checked against `part` (the whole part; the surface itself by default)."""
+    """The finishing path of `surface` (an open, connected patch) along the tool axis in the
+    settings' pattern: one continuous iso-scallop Fermat spiral, or zigzag or contour-parallel
+    runs; locations are checked against `part` (the whole part; the surface itself by default)."""
     started = time.perf_counter()
     timings = {}
     last = [started]
@@ -175,23 +202,79 @@ def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSetti
     flat = flat_gap(R, settings.scallop)
     V, F, normals, tensors, _ = _refine_patch(surface.vertices, surface.faces, settings.edge_ratio * flat)
     lap("refine", 0.1)
-    boundary = np.unique(edge_table(F).edges[edge_table(F).boundary])
-    field_ = heat.scallop_field(V, F, boundary, normals, tensors, R, settings.scallop,
-                                settings.heat_iterations, settings.margin)
-    lap("scallop field", 0.35)
-    step = field_.flat_gap
-    offset = 0.5 * step
-    count = int(np.floor((field_.phi.max() - offset) / step)) + 1
-    if count <= 0:                       # narrower than one pass: one loop along the middle
-        offset, count = 0.5 * field_.phi.max(), 1
-    loops = isolines.isolines(V, F, field_.phi, offset, step, count)
-    if not loops:
-        raise InputError("the patch is too small for a pass", surface.name,
-                         "merge it with a neighbour or use a smaller cutter")
-    spiral = fermat.connect(loops, F, field_.phi, offset, step, count, step)
-    lap("fermat spiral", 0.5)
     project = SurfaceProjector(V, F, normals)
     vertex_tree = cKDTree(V)
+    stats = dict(loops=0, chains=0, branches=0, refine_iterations=0, widest=np.nan, narrowest=np.nan,
+                 passes=0, links=0)
+    if settings.pattern == "zigzag":
+        passes = zigzag.raster(V, F, normals, tensors, axis, R, settings.scallop, settings.margin, project,
+                               settings.raster_direction, settings.zigzag_stepover)
+        runs, gaps, fits = passes.runs, passes.gap, passes.fits
+        stats.update(passes=passes.passes, links=passes.links)
+        lap("zigzag passes", 0.5)
+    else:
+        boundary = np.unique(edge_table(F).edges[edge_table(F).boundary])
+        field_ = heat.scallop_field(V, F, boundary, normals, tensors, R, settings.scallop,
+                                    settings.heat_iterations, settings.margin)
+        gaps, fits = field_.gap, field_.fits
+        lap("scallop field", 0.35)
+        step = field_.flat_gap
+        offset = 0.5 * step
+        count = int(np.floor((field_.phi.max() - offset) / step)) + 1
+        if count <= 0:                       # narrower than one pass: one loop along the middle
+            offset, count = 0.5 * field_.phi.max(), 1
+        loops = isolines.isolines(V, F, field_.phi, offset, step, count)
+        if not loops:
+            raise InputError("the patch is too small for a pass", surface.name,
+                             "merge it with a neighbour or use a smaller cutter")
+        if settings.pattern == "contour":
+            rings = contourparallel.contours(loops, F, field_.phi, offset, step, count, project, flat)
+            runs = rings.runs
+            stats.update(passes=rings.loops, links=rings.links, loops=rings.loops)
+            lap("contour passes", 0.5)
+        else:
+            runs = [_fermat_run(V, F, field_, loops, offset, step, count, project, vertex_tree,
+                                settings, stats, lap)]
+
+    pieces = [pathrefine.resample(run, settings.point_spacing) for run in runs]
+    run_ids = np.repeat(np.arange(len(pieces)), [len(p) for p in pieces])
+    contacts, contact_normals = project(np.vstack(pieces))
+    part = part if part is not None else surface
+    locations = locate(contacts, contact_normals, axis, cutter, NearestPoints(part), RayScene(part),
+                       runs=run_ids)
+    corridor = max(b.radius for b in cutter.bodies()) + RETRACT_MARGIN
+    ends = locations.run_slices()
+    link_heights = [links.traverse_height(part.vertices, axis, locations.tips[a.stop - 1],
+                                          locations.tips[b.start], corridor)
+                    for a, b in zip(ends[:-1], ends[1:])]
+    lap("cutter locations", 1.0)
+
+    def gap_at(points):
+        return gaps[vertex_tree.query(points)[1]]
+
+    # Material left where the ball no longer touches its contact point (lifted out of a fold).
+    left = np.linalg.norm(locations.centres[~locations.inserted] - contacts, axis=1) - R
+    lifted = left > settings.scallop
+    seg = np.linalg.norm(np.diff(contacts, axis=0), axis=1) * (np.diff(run_ids) == 0)
+    seg_len = np.concatenate([seg, [0.0]])
+    lifted_length = float(seg_len[lifted].sum())
+    unfit_faces = fits[F].mean(axis=1) < 0.5
+    timings["total"] = time.perf_counter() - started
+    return FinishingPath(axis, contacts, contact_normals, locations, surface.with_arrays(V, F),
+                         settings.margin * flat,
+                         (float(gaps.min()), float(gaps.max())),
+                         float(face_areas(V, F)[unfit_faces].sum()), lifted_length,
+                         float((seg_len[lifted] * gap_at(contacts[lifted])).sum()) if lifted.any() else 0.0,
+                         float(max(0.0, left.max())) if len(left) else 0.0,
+                         stats["loops"], stats["chains"], stats["branches"], stats["refine_iterations"],
+                         stats["widest"], stats["narrowest"], settings.pattern, settings.scallop, stats["passes"],
+                         stats["links"], run_ids, link_heights, timings)
+
+
+def _fermat_run(V, F, field_, loops, offset, step, count, project, vertex_tree, settings, stats, lap):
+    """One connected Fermat spiral through the loops, refined on the surface."""
+    spiral = fermat.connect(loops, F, field_.phi, offset, step, count, step)
+    lap("fermat spiral", 0.5)
 
     def gap_at(points):
         return field_.gap[vertex_tree.query(points)[1]]
@@ -207,27 +290,10 @@ def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSetti
     points = pathrefine.resample(spiral.points, max(settings.point_spacing, step / 3.0))
     refined = pathrefine.refine(points, project, gap_at, samples, settings.refine_iterations,
                                 tuple(settings.refine_weights))
-    points = pathrefine.resample(refined.points, settings.point_spacing)
-    contacts, contact_normals = project(points)
+    stats.update(loops=spiral.loops, chains=spiral.chains, branches=spiral.branches, passes=spiral.loops,
+                 refine_iterations=refined.iterations, widest=refined.widest, narrowest=refined.narrowest)
     lap("refine path", 0.8)
-    part = part if part is not None else surface
-    locations = locate(contacts, contact_normals, axis, cutter, NearestPoints(part), RayScene(part))
-    lap("cutter locations", 1.0)
-    # Material left where the ball no longer touches its contact point (lifted out of a fold).
-    left = np.linalg.norm(locations.centres[~locations.inserted] - contacts, axis=1) - R
-    lifted = left > settings.scallop
-    seg = np.linalg.norm(np.diff(contacts, axis=0), axis=1)
-    seg_len = np.concatenate([seg, [0.0]])
-    lifted_length = float(seg_len[lifted].sum())
-    unfit_faces = field_.fits[F].mean(axis=1) < 0.5
-    timings["total"] = time.perf_counter() - started
-    return FinishingPath(axis, contacts, contact_normals, locations, surface.with_arrays(V, F), field_.flat_gap,
-                         (float(field_.gap.min()), float(field_.gap.max())),
-                         float(face_areas(V, F)[unfit_faces].sum()), lifted_length,
-                         float((seg_len[lifted] * gap_at(contacts[lifted])).sum()) if lifted.any() else 0.0,
-                         float(max(0.0, left.max())) if len(left) else 0.0,
-                         spiral.loops, spiral.chains, spiral.branches, refined.iterations,
-                         refined.widest, refined.narrowest, timings)
+    return refined.points
 
 
 def patch_surface(decomposition, patch: int) -> TriMesh:

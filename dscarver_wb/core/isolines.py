@@ -1,6 +1,7 @@
-"""Isolines of a per-vertex field on a triangle mesh (marching triangles), as closed loops.
+"""Isolines of a per-vertex field on a triangle mesh (marching triangles): closed loops, and on
+request the open curves that end on the mesh boundary (plane sections of a patch).
 
-Every loop runs with the higher values on its left (seen from outside, i.e. against the face
+Every curve runs with the higher values on its left (seen from outside, i.e. against the face
 normals), so nested loops of a distance field are parallel. Points lie on mesh edges; each knows
 the edge's lower and upper vertex, which tells which regions between levels a loop separates.
 """
@@ -18,10 +19,12 @@ class Loop:
     points: np.ndarray          # (n, 3), closed: the last point joins the first
     below: np.ndarray           # (n,) vertex on the low side of each point's edge
     above: np.ndarray           # (n,) vertex on the high side
+    closed: bool = True         # False: an open curve from one boundary edge to another
 
     @property
     def length(self) -> float:
-        return float(np.linalg.norm(np.roll(self.points, -1, axis=0) - self.points, axis=1).sum())
+        ends = np.roll(self.points, -1, axis=0) if self.closed else self.points[1:]
+        return float(np.linalg.norm(ends - self.points[:len(ends)], axis=1).sum())
 
 
 def unique_edges(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -31,21 +34,26 @@ def unique_edges(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return edges, inverse.reshape(3, -1).T
 
 
-def _level_range(low, high, offset, step, count):
-    """Levels j with low < offset + j step <= high, clipped to [0, count)."""
-    first = np.maximum(np.floor((low - offset) / step).astype(np.int64) + 1, 0)
-    last = np.minimum(np.floor((high - offset) / step).astype(np.int64), count - 1)
-    return first, last
+def _level_range(low, high, levels):
+    """Indices j of the (increasing) levels with low < levels[j] <= high: first, last."""
+    return (np.searchsorted(levels, low, side="right"), np.searchsorted(levels, high, side="right") - 1)
 
 
 def isolines(V: np.ndarray, F: np.ndarray, values: np.ndarray, offset: float, step: float,
              count: int) -> list[Loop]:
     """Loops of `values` at levels offset + j * step, j = 0 .. count - 1."""
+    return level_curves(V, F, values, offset + step * np.arange(count))
+
+
+def level_curves(V: np.ndarray, F: np.ndarray, values: np.ndarray, levels: np.ndarray,
+                 open_curves: bool = False) -> list[Loop]:
+    """Curves of `values` at the given increasing levels: closed loops, and with `open_curves`
+    also the curves that run from boundary edge to boundary edge."""
     values = np.asarray(values, dtype=np.float64)
+    levels = np.asarray(levels, dtype=np.float64)
     edges, face_edges = unique_edges(F)
     a, b = edges[:, 0], edges[:, 1]
-    first, last = _level_range(np.minimum(values[a], values[b]), np.maximum(values[a], values[b]),
-                               offset, step, count)
+    first, last = _level_range(np.minimum(values[a], values[b]), np.maximum(values[a], values[b]), levels)
     per_edge = np.maximum(last - first + 1, 0)
     base = np.concatenate([[0], np.cumsum(per_edge)])
     total = int(base[-1])
@@ -54,7 +62,7 @@ def isolines(V: np.ndarray, F: np.ndarray, values: np.ndarray, offset: float, st
     # Crossing points, one node per (edge, level).
     edge_of = np.repeat(np.arange(len(edges)), per_edge)
     level_of = first[edge_of] + (np.arange(total) - base[edge_of])
-    level_value = offset + level_of * step
+    level_value = levels[level_of]
     va, vb = values[a[edge_of]], values[b[edge_of]]
     t = (level_value - va) / (vb - va)
     points = V[a[edge_of]] + t[:, None] * (V[b[edge_of]] - V[a[edge_of]])
@@ -64,12 +72,12 @@ def isolines(V: np.ndarray, F: np.ndarray, values: np.ndarray, offset: float, st
     # Segments per (face, level): from the side leaving the high region to the side entering it,
     # going round the face counter-clockwise; that keeps the high side on the left.
     fv = values[F]
-    f_first, f_last = _level_range(fv.min(axis=1), fv.max(axis=1), offset, step, count)
+    f_first, f_last = _level_range(fv.min(axis=1), fv.max(axis=1), levels)
     per_face = np.maximum(f_last - f_first + 1, 0)
     face_of = np.repeat(np.arange(len(F)), per_face)
     fbase = np.concatenate([[0], np.cumsum(per_face)])
     level = f_first[face_of] + (np.arange(len(face_of)) - fbase[face_of])
-    high = fv[face_of] >= (offset + level * step)[:, None]                   # (s, 3)
+    high = fv[face_of] >= levels[level][:, None]                             # (s, 3)
     leaving = high & ~np.roll(high, -1, axis=1)        # side k runs from corner k to corner k+1
     entering = ~high & np.roll(high, -1, axis=1)
     side_exit = np.argmax(leaving, axis=1)
@@ -80,13 +88,26 @@ def isolines(V: np.ndarray, F: np.ndarray, values: np.ndarray, offset: float, st
     node_enter = base[e_enter] + (level - first[e_enter])
     successor = np.full(total, -1, dtype=np.int64)
     successor[node_exit] = node_enter
-    return _chain(successor, points, below, above, level_of)
+    return _chain(successor, points, below, above, level_of, open_curves)
 
 
-def _chain(successor, points, below, above, level_of) -> list[Loop]:
+def _chain(successor, points, below, above, level_of, open_curves=False) -> list[Loop]:
     seen = np.zeros(len(successor), dtype=bool)
     loops = []
     nxt = successor.tolist()
+    if open_curves:
+        # An open curve starts at a node nobody leads to (on a boundary edge).
+        has_predecessor = np.zeros(len(successor), dtype=bool)
+        has_predecessor[successor[successor >= 0]] = True
+        for start in np.flatnonzero(~has_predecessor & (successor >= 0)).tolist():
+            order, node = [start], nxt[start]
+            seen[start] = True
+            while node >= 0 and not seen[node]:
+                seen[node] = True
+                order.append(node)
+                node = nxt[node]
+            idx = np.asarray(order)
+            loops.append(Loop(int(level_of[start]), points[idx], below[idx], above[idx], closed=False))
     for start in range(len(successor)):
         if seen[start] or successor[start] < 0:
             continue
