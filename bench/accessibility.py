@@ -9,14 +9,13 @@ sub-step; the paper's C++ ran on a 4.2 GHz i7-7700, the target is half its time 
 With --png, writes one picture per mesh (part by reach, Gaussian-sphere map).
 """
 
-import argparse
 import time
 from pathlib import Path
 
-from dscarver_wb.core import meshio
 from dscarver_wb.core.accessibility import AccessibilitySettings, analyse
 from dscarver_wb.core.cutter import Cutter
-from dscarver_wb.core.mesh import scaled_to
+
+import common  # bench/common.py, beside this script
 
 PAPER_T_A = {"bunny": 18.3, "kitten": 24.2, "maxplanck": 27.1, "fertility": 48.9, "squirrel": 17.5,
              "rabbit": 14.2}
@@ -24,9 +23,7 @@ STAGES = ("check", "cells", "ball fit", "rays: sites", "rays: corners", "orienta
 
 
 def main():
-    parser = argparse.ArgumentParser()
-    parser.add_argument("meshes", nargs="?", default=Path(__file__).resolve().parents[2] / "shared" / "meshes")
-    parser.add_argument("--png", metavar="DIR")
+    parser = common.arguments("one picture per mesh: part by reach, Gaussian-sphere map")
     parser.add_argument("--cells", type=int, default=2000)
     parser.add_argument("--directions", type=int, default=1000)
     parser.add_argument("--orientations", type=int, default=1000)
@@ -41,15 +38,14 @@ def main():
               + f" {'t_A':>6s} {'paper':>6s} {'target':>6s} {'unreach':>8s}")
     print(header)
     print("-" * len(header))
-    for path in sorted(p for p in Path(args.meshes).iterdir() if p.suffix in (".obj", ".off", ".stl", ".ply")):
-        mesh = scaled_to(meshio.read_mesh(path), 60.0)
+    for stem, mesh in common.meshes(args):
         start = time.perf_counter()
         result = analyse(mesh, cutter, settings)
         total = time.perf_counter() - start
         t = result.timings
-        paper = PAPER_T_A.get(path.stem)
+        paper = PAPER_T_A.get(stem)
         share = 100.0 * result.inaccessible_area / result.total_area
-        print(f"{path.stem:10s} {mesh.n_faces:6d} {len(result.cells.mesh.faces):9d} "
+        print(f"{stem:10s} {mesh.n_faces:6d} {len(result.cells.mesh.faces):9d} "
               f"{result.counts['probes']:6d} {result.counts['rays'] / 1e6:5.1f}M "
               + " ".join(f"{t.get(s, 0.0):8.2f}" for s in STAGES)
               + f" {total:6.2f} " + (f"{paper:6.1f} {paper / 2:6.2f}" if paper else f"{'-':>6s} {'-':>6s}")
@@ -58,7 +54,7 @@ def main():
             from dscarver_wb.pictures import accessibility_figure
 
             Path(args.png).mkdir(parents=True, exist_ok=True)
-            accessibility_figure(result, str(Path(args.png) / f"accessibility-{path.stem}.png"), dpi=80)
+            accessibility_figure(result, str(Path(args.png) / f"accessibility-{stem}.png"), dpi=80)
 
 
 if __name__ == "__main__":

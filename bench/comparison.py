@@ -20,20 +20,19 @@ samples). Paper (NX patterns vs its spirals, CNC 6040, real time in seconds):
     539/428/416; kitten 11/2/1, 7.4/3.7/2.8%, 469/381/370.
 """
 
-import argparse
 import time
 from pathlib import Path
 
 import numpy as np
 
 from dscarver_wb import pictures
-from dscarver_wb.core import meshio
 from dscarver_wb.core.accessibility import AccessibilitySettings, analyse
 from dscarver_wb.core.cutter import Cutter
 from dscarver_wb.core.decomposition import decompose
 from dscarver_wb.core.finishing import FinishSettings, patch_surface
 from dscarver_wb.core.measurement import compare_patterns
-from dscarver_wb.core.mesh import scaled_to
+
+import common  # bench/common.py, beside this script
 
 ORDER = ("zigzag", "zigzag-constant", "contour", "fermat")
 LETTER = {"zigzag": "Z", "zigzag-constant": "K", "contour": "C", "fermat": "F"}
@@ -82,20 +81,13 @@ def totals(tables: list) -> dict:
 
 
 def main():
-    parser = argparse.ArgumentParser()
-    parser.add_argument("meshes", nargs="?", default=Path(__file__).resolve().parents[2] / "shared" / "meshes")
-    parser.add_argument("--only", help="one mesh (file stem)")
-    parser.add_argument("--png", metavar="DIR", help="figure 16 (paths and scallop maps) of each largest patch")
-    args = parser.parse_args()
+    args = common.arguments("figure 16 (paths and scallop maps) of each largest patch").parse_args()
     cutter, settings = Cutter.ball_end(4.0), FinishSettings()
     print(f"cutter: {cutter.describe()}; scallop {settings.scallop} mm; patterns on the same patches; "
           "time: planner at 500 mm/min, rapids 3000 mm/min, 200 mm/s^2, junction deviation 0.01 mm")
     largest, summed = [], []
-    for path in sorted(p for p in Path(args.meshes).iterdir() if p.suffix in (".obj", ".off", ".stl", ".ply")):
-        if args.only and path.stem != args.only:
-            continue
+    for stem, mesh in common.meshes(args):
         started = time.perf_counter()
-        mesh = scaled_to(meshio.read_mesh(path), 60.0)
         decomposition = decompose(analyse(mesh, cutter, AccessibilitySettings()))
         acc = decomposition.accessibility
         biggest = int(np.argmax([p.area for p in decomposition.patches]))
@@ -105,14 +97,14 @@ def main():
                                           cutter, settings, part=acc.mesh, variants=VARIANTS)
             tables.append(comparison.table())
             if k == biggest:
-                largest.append((f"{path.stem} #{k + 1}", comparison.table()["patterns"]))
+                largest.append((f"{stem} #{k + 1}", comparison.table()["patterns"]))
                 if args.png:
                     folder = Path(args.png)
                     folder.mkdir(parents=True, exist_ok=True)
-                    pictures.comparison_figure(comparison, str(folder / f"compare-{path.stem}.png"), dpi=80)
-                    pictures.histogram_figure(comparison, str(folder / f"compare-{path.stem}-histogram.png"))
-        summed.append((f"{path.stem} ({len(tables)} P)", totals(tables)))
-        print(f"{path.stem}: {len(tables)} patches, {time.perf_counter() - started:.0f} s", flush=True)
+                    pictures.comparison_figure(comparison, str(folder / f"compare-{stem}.png"), dpi=80)
+                    pictures.histogram_figure(comparison, str(folder / f"compare-{stem}-histogram.png"))
+        summed.append((f"{stem} ({len(tables)} P)", totals(tables)))
+        print(f"{stem}: {len(tables)} patches, {time.perf_counter() - started:.0f} s", flush=True)
         print(line(*largest[-1]), flush=True)
     print("\nlargest patch of each mesh (ok: share within 1.1 x target; mean: mean residual, mm; m: path m)")
     print(header("patch"))

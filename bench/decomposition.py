@@ -9,15 +9,14 @@ decomposition phase (t_A included, as in the paper). The paper's C++ ran on a 4.
 target is half its time on this machine. With --png, one picture per mesh (patches, setups).
 """
 
-import argparse
 import time
 from pathlib import Path
 
-from dscarver_wb.core import meshio
 from dscarver_wb.core.accessibility import AccessibilitySettings, analyse
 from dscarver_wb.core.cutter import Cutter
 from dscarver_wb.core.decomposition import DecompositionSettings, decompose
-from dscarver_wb.core.mesh import scaled_to
+
+import common  # bench/common.py, beside this script
 
 # model: (#A, #P, t_A, t_P) from the paper's Table 1
 PAPER = {"rabbit": (2, 4, 14.2, 17.5), "squirrel": (2, 5, 17.5, 21.0), "bunny": (2, 5, 18.3, 21.1),
@@ -25,10 +24,7 @@ PAPER = {"rabbit": (2, 4, 14.2, 17.5), "squirrel": (2, 5, 17.5, 21.0), "bunny": 
 
 
 def main():
-    parser = argparse.ArgumentParser()
-    parser.add_argument("meshes", nargs="?", default=Path(__file__).resolve().parents[2] / "shared" / "meshes")
-    parser.add_argument("--png", metavar="DIR")
-    args = parser.parse_args()
+    args = common.arguments("one picture per mesh: patches and setups").parse_args()
     cutter, settings = Cutter.ball_end(4.0), AccessibilitySettings()
     print(f"cutter: {cutter.describe()}; {settings.cell_count} cells, {settings.direction_count} directions, "
           f"{settings.orientation_count} orientations; exact cover, 6 alternatives, alpha 100")
@@ -37,8 +33,7 @@ def main():
               f"{'unreach':>7s} {'specks':>7s}")
     print(header)
     print("-" * len(header))
-    for path in sorted(p for p in Path(args.meshes).iterdir() if p.suffix in (".obj", ".off", ".stl", ".ply")):
-        mesh = scaled_to(meshio.read_mesh(path), 60.0)
+    for stem, mesh in common.meshes(args):
         start = time.perf_counter()
         accessibility = analyse(mesh, cutter, settings)
         t_a = time.perf_counter() - start
@@ -46,11 +41,11 @@ def main():
         t_p = time.perf_counter() - start
         s = result.summary()
         exact = f"{s['exact_setups']}{'*' if s['proven_minimum'] else ''}"
-        paper = PAPER.get(path.stem)
+        paper = PAPER.get(stem)
         reference = (f"{paper[0]:>3d}/{paper[1]:<3d} {paper[2]:5.1f} {paper[3]:5.1f} {paper[3] / 2:6.2f}"
                      if paper else f"{'-':>7s} {'-':>5s} {'-':>5s} {'-':>6s}")
         area = accessibility.total_area
-        print(f"{path.stem:10s} {s['setups']:3d} {s['patches']:3d} {s['greedy_setups']:6d} {exact:>7s} "
+        print(f"{stem:10s} {s['setups']:3d} {s['patches']:3d} {s['greedy_setups']:6d} {exact:>7s} "
               f"{t_a:6.2f} {t_p:6.2f} | {reference} | {result.timings['cover']:7.2f} "
               f"{result.timings['patches']:7.2f} {100 * accessibility.inaccessible_area / area:6.2f}% "
               f"{100 * s['unassigned_area'] / area:6.2f}%", flush=True)
@@ -58,7 +53,7 @@ def main():
             from dscarver_wb.pictures import setups_figure
 
             Path(args.png).mkdir(parents=True, exist_ok=True)
-            setups_figure(result, str(Path(args.png) / f"setups-{path.stem}.png"), dpi=80)
+            setups_figure(result, str(Path(args.png) / f"setups-{stem}.png"), dpi=80)
     print("exact: * = proven minimal (by exhaustion when one or two setups do, else by HiGHS)")
 
 

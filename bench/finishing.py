@@ -13,20 +13,21 @@ the largest gouge, the area the ball cannot reach (unmachinable, lifted), and th
 histogram in units of the target. Machining time at 500 mm/min is path length / feed.
 """
 
-import argparse
 import time
 from pathlib import Path
 
 import numpy as np
 
 from dscarver_wb import pictures
-from dscarver_wb.core import meshio, scallop
+from dscarver_wb.core import scallop
 from dscarver_wb.core.accessibility import AccessibilitySettings, analyse
 from dscarver_wb.core.cells import random_surface_points
 from dscarver_wb.core.cutter import Cutter
 from dscarver_wb.core.decomposition import decompose
 from dscarver_wb.core.finishing import FinishSettings, finish_patch, patch_surface
-from dscarver_wb.core.mesh import barycentric_points, face_normals, scaled_to, surface_area
+from dscarver_wb.core.mesh import barycentric_points, face_normals, surface_area
+
+import common  # bench/common.py, beside this script
 
 PAPER_PER_PATCH = {"rabbit": 5.6, "squirrel": 5.7, "bunny": 4.3, "kitten": 6.2, "maxplanck": 6.0}
 STAGES = ("refine", "scallop field", "fermat spiral", "refine path", "cutter locations")
@@ -35,11 +36,7 @@ FEED = 500.0
 
 
 def main():
-    parser = argparse.ArgumentParser()
-    parser.add_argument("meshes", nargs="?", default=Path(__file__).resolve().parents[2] / "shared" / "meshes")
-    parser.add_argument("--only", help="one mesh (file stem)")
-    parser.add_argument("--png", metavar="DIR", help="a picture of each mesh's paths and residual")
-    args = parser.parse_args()
+    args = common.arguments("a picture of each mesh's paths and residual").parse_args()
     cutter, settings = Cutter.ball_end(4.0), FinishSettings()
     target = settings.scallop
     print(f"cutter: {cutter.describe()}; scallop {target} mm; {settings.heat_iterations} heat rounds, "
@@ -51,10 +48,7 @@ def main():
     print(header)
     print("-" * len(header))
     histograms = {}
-    for path in sorted(p for p in Path(args.meshes).iterdir() if p.suffix in (".obj", ".off", ".stl", ".ply")):
-        if args.only and path.stem != args.only:
-            continue
-        mesh = scaled_to(meshio.read_mesh(path), 60.0)
+    for stem, mesh in common.meshes(args):
         decomposition = decompose(analyse(mesh, cutter, AccessibilitySettings()))
         times, stage_totals, length, runs = [], dict.fromkeys(STAGES, 0.0), 0.0, []
         heights, unmachinable, lifted, results = [], 0.0, 0.0, []
@@ -80,16 +74,16 @@ def main():
         h = np.concatenate(heights)
         total = scallop.Residual(h, np.zeros((0, 3)), target)
         stats = total.stats()
-        histograms[path.stem] = stats["histogram"]
-        paper = PAPER_PER_PATCH.get(path.stem)
-        print(f"{path.stem:10s} {len(times):3d} {np.mean(times):7.2f} {max(times):6.2f} "
+        histograms[stem] = stats["histogram"]
+        paper = PAPER_PER_PATCH.get(stem)
+        print(f"{stem:10s} {len(times):3d} {np.mean(times):7.2f} {max(times):6.2f} "
               f"{(f'{paper:5.1f}' if paper else '    -')} | "
               + " ".join(f"{stage_totals[s]:8.2f}" for s in STAGES)
               + f" | {length / 1000:6.2f} {'1' if all(r == 1 for r in runs) else max(runs):>4} "
               f"{length / FEED:8.1f} | {100 * stats['within_1.1_target']:5.1f}% {stats['p50']:6.4f} "
               f"{stats['p99']:6.4f} {stats['max_gouge']:6.4f} {unmachinable:6.1f} {lifted:6.1f}", flush=True)
         if args.png:
-            _picture(results, Path(args.png) / f"finishing-{path.stem}.png", target)
+            _picture(results, Path(args.png) / f"finishing-{stem}.png", target)
     edges = ["0", ".25", ".5", ".75", "1", "1.1", "1.25", "1.5", "2", "inf"]
     print("\nresidual histogram, share of samples per bin (units of the target):")
     print(f"{'mesh':10s} " + " ".join(f"{a + '-' + b:>9s}" for a, b in zip(edges[:-1], edges[1:])))
