@@ -147,7 +147,7 @@ def setups_figure(result, path: str, dpi: int = 110) -> str:
     return path
 
 
-RESIDUAL_MAP = "turbo"
+RESIDUAL_MAP = plt.get_cmap("turbo", 16)   # 16 exact steps: they survive the 256-colour files
 
 
 def draw_runs(ax, runs, axis, title: str) -> None:
@@ -161,7 +161,7 @@ def draw_runs(ax, runs, axis, title: str) -> None:
         if k:
             ax.plot([flat[k - 1][-1, 0], run[0, 0]], [flat[k - 1][-1, 1], run[0, 1]], ":", lw=0.6, color="grey")
     if flat:
-        ax.plot(*flat[0][0, :2], "o", color="green", ms=4)
+        ax.plot(*flat[0][0, :2], "o", color="tab:green", ms=5)
     ax.set_title(title, fontsize=9)
     ax.set_aspect("equal")
     ax.axis("off")

@@ -93,7 +93,6 @@ class FinishingPath:
     scallop: float = 0.02           # the target, mm
     passes: int = 0                 # isoline loops (fermat, contour) or plane sections (zigzag)
     links: int = 0                  # steps between passes cut on the surface (zigzag, contour)
-    contact_runs: np.ndarray = None # (n,) run of each contact
     link_heights: list = field(default_factory=list)  # per retraction: tip height along the axis
                                     # that clears the part between the two runs, mm
     timings: dict = field(default_factory=dict)
@@ -268,7 +267,7 @@ def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSetti
                          float(max(0.0, left.max())) if len(left) else 0.0,
                          stats["loops"], stats["chains"], stats["branches"], stats["refine_iterations"],
                          stats["widest"], stats["narrowest"], settings.pattern, settings.scallop, stats["passes"],
-                         stats["links"], run_ids, link_heights, timings)
+                         stats["links"], link_heights, timings)
 
 
 def _fermat_run(V, F, field_, loops, offset, step, count, project, vertex_tree, settings, stats, lap):

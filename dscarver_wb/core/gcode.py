@@ -41,21 +41,15 @@ class Program:
         changed = ~np.isclose(before, after, equal_nan=True, atol=1e-9)
         return changed.any(axis=1)
 
+    def run_moves(self) -> list[tuple[int, int]]:
+        """(first, stop) move indices of each maximal sequence of consecutive feed moves."""
+        feed = np.concatenate([[False], self.motion == 1, [False]])
+        edges = np.flatnonzero(np.diff(feed.astype(np.int8)))
+        return list(zip(edges[::2].tolist(), edges[1::2].tolist()))
+
     def cutting_runs(self) -> list[np.ndarray]:
-        """Maximal sequences of consecutive feed moves, as (n, 3) tip positions (the start of the
-        first move included)."""
-        runs, current = [], []
-        for k in range(self.count):
-            if self.motion[k] == 1:
-                if not current:
-                    current.append(self.start(k)[:3])
-                current.append(self.end[k, :3])
-            elif current:
-                runs.append(np.array(current))
-                current = []
-        if current:
-            runs.append(np.array(current))
-        return runs
+        """Each run of feed moves as (n, 3) tip positions (the start of its first move included)."""
+        return [np.vstack([self.start(first)[:3], self.end[first:stop, :3]]) for first, stop in self.run_moves()]
 
 
 def _strip(line: str) -> str:

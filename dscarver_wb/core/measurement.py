@@ -187,7 +187,6 @@ class Measurement:
     time_s: float
     residual: Residual
     gouge_mm: float
-    runs: list              # ball centres per run, model frame
 
     def row(self) -> dict:
         stats = self.residual.stats()
@@ -216,7 +215,7 @@ def measure_path(path, surface: TriMesh, part: TriMesh | None = None, radius: fl
                         sharp_count)
     depth = max(res.max_gouge, gouge(centres, NearestPoints(part if part is not None else surface), R))
     return Measurement(path.pattern, path.cutting_runs, turns.share, path.length, path_time(path, machine),
-                       res, depth, centres)
+                       res, depth)
 
 
 def location_normals(path) -> np.ndarray:
@@ -238,19 +237,10 @@ def program_runs(program, rotation, translation, radius: float):
     (setup sheet: q = rotation m + translation) and the A/C words in force (none: 0)."""
     rotation, translation = np.asarray(rotation, float), np.asarray(translation, float)
     runs, axes = [], []
-    for k in range(program.count):
-        if program.motion[k] != 1 or (k > 0 and program.motion[k - 1] == 1):
-            continue
-        # A run starts at move k (its start point is the previous move's end).
-        j = k
-        while j < program.count and program.motion[j] == 1:
-            j += 1
-        ac = np.nan_to_num(program.end[k, [3, 5]])
-        M = rotary_matrix(*ac) @ rotation
-        b = rotary_matrix(*ac) @ translation
-        tips = np.vstack([program.end[k - 1, :3] if k else program.end[k, :3], program.end[k:j, :3]])
-        centres = (tips + [0.0, 0.0, radius] - b) @ M
-        runs.append(centres)
+    for (first, _), tips in zip(program.run_moves(), program.cutting_runs()):
+        turn = rotary_matrix(*np.nan_to_num(program.end[first, [3, 5]]))
+        M, b = turn @ rotation, turn @ translation
+        runs.append((tips + [0.0, 0.0, radius] - b) @ M)
         axes.append(M.T @ [0.0, 0.0, 1.0])
     return runs, axes
 
@@ -266,7 +256,7 @@ def measure_program(program, rotation, translation, surface: TriMesh, part: TriM
     turns = sharp_turns(runs, axes, sharp_count)
     length = float(sum(arc_lengths(r)[-1] for r in runs))
     return Measurement("program", len(runs), turns.share, length, program_time(program, machine), res,
-                       max(res.max_gouge, gouge(runs, NearestPoints(part), radius)), runs)
+                       max(res.max_gouge, gouge(runs, NearestPoints(part), radius)))
 
 
 @dataclass(frozen=True)
