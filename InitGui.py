@@ -15,12 +15,32 @@ class DSCarverWorkbench(FreeCADGui.Workbench):
     def Initialize(self):
         from commands import COMMAND_NAMES, register
 
+        from dscarver_wb.app.pathcompat import cam_command
+
         register()
         self.appendToolbar("DSCarver", COMMAND_NAMES)
         self.appendMenu("DSCarver", COMMAND_NAMES)
+        # FreeCAD's own CAM tools for the Jobs DSCarver makes: simulate and post without
+        # switching workbench.
+        cam = [c for c in (cam_command("Simulator"), cam_command("Post")) if c]
+        if cam:
+            self.appendToolbar("DSCarver CAM", cam)
+            self.appendMenu("DSCarver", ["Separator"] + cam)
 
     def GetClassName(self):
         return "Gui::PythonWorkbench"
 
 
 FreeCADGui.addWorkbench(DSCarverWorkbench())
+
+
+def _watch_documents():
+    # Documents the command line made open with DSCarver's views, workbench active or not.
+    try:
+        from dscarver_wb.app.views import watch
+    except ImportError:       # set-up not run: Init.py has said so
+        return
+    watch()
+
+
+_watch_documents()

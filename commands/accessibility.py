@@ -1,5 +1,5 @@
-"""Accessibility analysis of the selected part: adds a `DSCarver Accessibility` object and recomputes
-it. The Python it runs goes to FreeCAD's console, so macros can record and repeat it."""
+"""Accessibility analysis of the selected part: adds a `DSCarver Accessibility` object (through
+FreeCAD's console, so macros record it) and opens its task panel; OK recomputes it."""
 
 import FreeCAD
 import FreeCADGui
@@ -9,12 +9,19 @@ from dscarver_wb.environment import resource
 from .selection import selected_part
 
 
+def open_new(obj) -> None:
+    """Open the task panel of an object a command just made (Cancel removes it again)."""
+    obj.ViewObject.Proxy.created = True
+    FreeCADGui.ActiveDocument.setEdit(obj.Name, 0)
+
+
 class AnalyseAccessibility:
     def GetResources(self):
         return {"Pixmap": resource("icons", "accessibility.svg"),
                 "MenuText": "Accessibility analysis",
                 "ToolTip": "Which surface cells a ball-end cutter reaches, and from which object "
-                           "orientations; colours the part by reach (select one mesh or solid)"}
+                           "orientations; colours the part by reach and shows the Gaussian-sphere "
+                           "map. Select one mesh or Part shape"}
 
     def IsActive(self):
         return FreeCAD.ActiveDocument is not None and selected_part() is not None
@@ -28,6 +35,6 @@ class AnalyseAccessibility:
             FreeCADGui.doCommand("analysis = dscarver_wb.app.accessibility.create("
                                  f"App.getDocument({document.Name!r}), "
                                  f"App.getDocument({document.Name!r}).getObject({part.Name!r}))")
-            FreeCADGui.doCommand(f"App.getDocument({document.Name!r}).recompute()")
         finally:
             document.commitTransaction()
+        open_new(document.Objects[-1])

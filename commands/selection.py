@@ -1,6 +1,26 @@
 """What the commands act on: the current selection, checked the same way for every command."""
 
+import FreeCAD
 import FreeCADGui
+
+
+def _proxy_name(obj) -> str:
+    return type(getattr(obj, "Proxy", None)).__name__
+
+
+def is_dscarver(obj) -> bool:
+    return _proxy_name(obj) in ("AccessibilityFeature", "SetupsFeature", "ObjectFermatFinish")
+
+
+def has_surface(obj) -> bool:
+    has_mesh = hasattr(obj, "Mesh") and hasattr(obj.Mesh, "Topology")
+    has_shape = hasattr(obj, "Shape") and not obj.Shape.isNull() and bool(obj.Shape.Faces)
+    return (has_mesh or has_shape) and not is_dscarver(obj) and not is_job_part(obj)
+
+
+def is_job_part(obj) -> bool:
+    """Jobs, their stock, tool controllers and operations are not parts to machine."""
+    return any(hasattr(obj, name) for name in ("Operations", "ToolController", "SpindleSpeed", "StockType"))
 
 
 def selected_part():
@@ -8,7 +28,55 @@ def selected_part():
     selection = FreeCADGui.Selection.getSelection()
     if len(selection) != 1:
         return None
+    return selection[0] if has_surface(selection[0]) else None
+
+
+def selected_analysis():
+    """The one selected DSCarver Accessibility object, else None."""
+    selection = FreeCADGui.Selection.getSelection()
+    if len(selection) == 1 and _proxy_name(selection[0]) == "AccessibilityFeature":
+        return selection[0]
+    return None
+
+
+def selected_setups():
+    """(Setups object, patch number or None) of the selected DSCarver Setups object, or of a
+    selected finishing operation of one of its patches; else (None, None)."""
+    selection = FreeCADGui.Selection.getSelection()
+    if len(selection) != 1:
+        return None, None
     obj = selection[0]
-    has_mesh = hasattr(obj, "Mesh") and hasattr(obj.Mesh, "Topology")
-    has_shape = hasattr(obj, "Shape") and not obj.Shape.isNull() and bool(obj.Shape.Faces)
-    return obj if has_mesh or has_shape else None
+    if _proxy_name(obj) == "SetupsFeature":
+        return (obj, None) if obj.PatchCount > 0 and "Invalid" not in obj.State else (None, None)
+    if _proxy_name(obj) == "ObjectFermatFinish" and obj.Setups is not None and obj.Surface is None:
+        return obj.Setups, obj.Patch
+    return None, None
+
+
+def jobs(document) -> list:
+    return [o for o in document.Objects if hasattr(o, "Operations") and hasattr(o, "Tools")]
+
+
+def selected_surface():
+    """(object, [face names]) of a selected surface to finish (a mesh, a Part shape or some of
+    its faces) and the Job to finish it in: a selected Job, else the document's only Job; else
+    (None, None, None)."""
+    document = FreeCAD.ActiveDocument
+    if document is None:
+        return None, None, None
+    surface, faces, job = None, [], None
+    for item in FreeCADGui.Selection.getSelectionEx():
+        obj = item.Object
+        if obj in jobs(document):
+            job = obj
+        elif has_surface(obj) and surface is None:
+            surface = obj
+            faces = [name for name in item.SubElementNames if name.startswith("Face")]
+        else:
+            return None, None, None
+    if surface is None:
+        return None, None, None
+    if job is None:
+        candidates = jobs(document)
+        job = candidates[0] if len(candidates) == 1 else None
+    return (surface, faces, job) if job is not None else (None, None, None)

@@ -1,19 +1,13 @@
-"""Setup decomposition of the selected accessibility analysis: adds a `DSCarver Setups` object and
-recomputes it, through FreeCAD's console so that macros record it."""
+"""Setup decomposition of the selected accessibility analysis: adds a `DSCarver Setups` object
+(through FreeCAD's console, so macros record it) and opens its task panel; OK recomputes it."""
 
 import FreeCAD
 import FreeCADGui
 
 from dscarver_wb.environment import resource
 
-
-def selected_analysis():
-    selection = FreeCADGui.Selection.getSelection()
-    if len(selection) != 1:
-        return None
-    obj = selection[0]
-    proxy = getattr(obj, "Proxy", None)
-    return obj if type(proxy).__name__ == "AccessibilityFeature" else None
+from .accessibility import open_new
+from .selection import selected_analysis
 
 
 class DecomposeSetups:
@@ -21,7 +15,8 @@ class DecomposeSetups:
         return {"Pixmap": resource("icons", "setups.svg"),
                 "MenuText": "Setup decomposition",
                 "ToolTip": "The fewest fixture setups and their machinable patches, each with its "
-                           "tool axis (select one DSCarver Accessibility analysis)"}
+                           "tool axis; colours the part by patch or setup and shows each setup's "
+                           "frame. Select one DSCarver Accessibility analysis"}
 
     def IsActive(self):
         return FreeCAD.ActiveDocument is not None and selected_analysis() is not None
@@ -35,6 +30,6 @@ class DecomposeSetups:
             FreeCADGui.doCommand("setups = dscarver_wb.app.setups.create("
                                  f"App.getDocument({document.Name!r}), "
                                  f"App.getDocument({document.Name!r}).getObject({analysis.Name!r}))")
-            FreeCADGui.doCommand(f"App.getDocument({document.Name!r}).recompute()")
         finally:
             document.commitTransaction()
+        open_new(document.Objects[-1])

@@ -434,7 +434,7 @@ def cmd_compare(args) -> int:
     from . import pictures
     from .app import setups
     from .core.finishing import FinishSettings, patch_surface
-    from .core.measurement import compare_patterns
+    from .core.measurement import compare_patterns, compare_variants
 
     machine = Machine(feed=args.feed, rapid=args.rapid, acceleration=args.acceleration,
                       junction_deviation=args.junction_deviation)
@@ -448,11 +448,7 @@ def cmd_compare(args) -> int:
         acc = decomposition.accessibility
         show = _progress_printer()
         tables = []
-        variants = {"zigzag": {"pattern": "zigzag", "zigzag_stepover": "constant"}} \
-            if args.zigzag_stepover == "constant" else {"zigzag": {"pattern": "zigzag"}}
-        if args.zigzag_stepover == "both":
-            variants["zigzag-constant"] = {"pattern": "zigzag", "zigzag_stepover": "constant"}
-        variants.update(contour={"pattern": "contour"}, fermat={"pattern": "fermat"})
+        variants = compare_variants(args.zigzag_stepover)
         for k in _patches_to_compare(args, decomposition):
             surface = patch_surface(decomposition, k)
             comparison = compare_patterns(surface, decomposition.patches[k].axis, acc.cutter, settings,

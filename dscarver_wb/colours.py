@@ -46,3 +46,15 @@ def label_colours(labels) -> np.ndarray:
     rgb = palette[np.maximum(labels, 0) % len(palette)]
     rgb[labels < 0] = NONE_COLOUR
     return rgb
+
+
+# Residual (scallop) heights: 0 to 2 x target in 16 exact steps of turbo (blue: at or below half
+# the target, green-yellow: the target, red: twice it or more), as the comparison pictures.
+RESIDUAL_STEPS = 16
+RESIDUAL_MAP = colormaps["turbo"].resampled(RESIDUAL_STEPS)
+
+
+def residual_colours(heights, target: float) -> np.ndarray:
+    """(n, 3) RGB for residual heights in mm; anything at or above 2 x target is the top colour."""
+    heights = np.asarray(heights, dtype=np.float64)
+    return RESIDUAL_MAP(np.clip(heights, 0.0, 2.0 * target) / (2.0 * target))[:, :3]

@@ -18,7 +18,7 @@ from matplotlib.colors import ListedColormap, Normalize  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 from matplotlib.tri import Triangulation  # noqa: E402
 
-from .colours import count_colours, count_range  # noqa: E402
+from .colours import RESIDUAL_MAP, count_colours, count_range  # noqa: E402
 from .core.mesh import face_normals  # noqa: E402
 
 LIGHT = np.array([-0.3, 0.5, 0.8]) / np.linalg.norm([-0.3, 0.5, 0.8])  # from upper left, front
@@ -147,7 +147,6 @@ def setups_figure(result, path: str, dpi: int = 110) -> str:
     return path
 
 
-RESIDUAL_MAP = plt.get_cmap("turbo", 16)   # 16 exact steps: they survive the 256-colour files
 
 
 def draw_runs(ax, runs, axis, title: str) -> None:

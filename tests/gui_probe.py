@@ -1,8 +1,12 @@
-"""Run inside the real FreeCAD GUI (under Xvfb) by test_gui.py: activate the workbench, run its
-command on a built-in sample part, read the report view, take a screenshot, write a JSON verdict."""
+"""Run inside the real FreeCAD GUI (under Xvfb) by test_gui.py: activate the workbench and use it as
+a user would, step by step: every command on built-in sample parts, every task panel opened
+(from its command or by double-click), checked while typing, and accepted with its OK button;
+a recompute cancelled with Esc; FreeCAD's simulator and Post command on a finishing Job;
+screenshots of the 3D view. Each step records what it saw (or its traceback) in a JSON verdict."""
 
 import json
 import os
+import time
 import traceback
 
 import FreeCAD
@@ -10,98 +14,481 @@ import FreeCADGui
 from PySide import QtCore, QtGui
 
 OUT = os.environ["DSCARVER_GUI_PROBE_OUT"]
+PICTURES = os.environ["DSCARVER_GUI_PROBE_DIR"]
+COMMANDS = ["DSCarver_Inspect", "DSCarver_Accessibility", "DSCarver_Setups", "DSCarver_FermatFinish",
+            "DSCarver_Carve", "DSCarver_Compare"]
+result = {}
+context = {}
 
 
-def report_text(main_window):
-    texts = []
-    for widget in main_window.findChildren(QtGui.QTextEdit) + main_window.findChildren(QtGui.QPlainTextEdit):
-        texts.append(widget.toPlainText())
-    return "\n".join(texts)
+def pump(seconds=0.2):
+    end = time.time() + seconds
+    while time.time() < end:
+        QtGui.QApplication.processEvents()
+        time.sleep(0.01)
+
+
+def main_window():
+    return FreeCADGui.getMainWindow()
+
+
+def report_text():
+    widgets = main_window().findChildren(QtGui.QTextEdit) + main_window().findChildren(QtGui.QPlainTextEdit)
+    return "\n".join(w.toPlainText() for w in widgets)
+
+
+def select(*objects):
+    FreeCADGui.Selection.clearSelection()
+    for obj in objects:
+        if isinstance(obj, tuple):
+            FreeCADGui.Selection.addSelection(obj[0], obj[1])
+        else:
+            FreeCADGui.Selection.addSelection(obj)
+    pump(0.05)
+
+
+def active(name):
+    return FreeCADGui.Command.get(name).isActive()
+
+
+def task_button(which):
+    """The visible OK / Cancel button of the open task dialog."""
+    for box in main_window().findChildren(QtGui.QDialogButtonBox):
+        button = box.button(which)
+        if button is not None and button.isVisible():
+            return button
+    return None
+
+
+def click_ok():
+    button = task_button(QtGui.QDialogButtonBox.Ok)
+    if button is None:
+        raise RuntimeError("no OK button of a task dialog is visible")
+    enabled = button.isEnabled()
+    button.click()
+    pump(0.3)
+    return enabled
+
+
+def screenshot(name, show=None, width=1000, height=640):
+    """The 3D view rendered off-screen (a window grab leaves GL content blank under Xvfb), with
+    only `show` visible when given."""
+    document = FreeCAD.ActiveDocument
+    saved = {}
+    if show is not None:
+        keep = {o.Name for o in show}
+        for obj in document.Objects:
+            if obj.ViewObject is not None:
+                saved[obj.Name] = obj.ViewObject.Visibility
+                obj.ViewObject.Visibility = obj.Name in keep
+    FreeCADGui.Selection.clearSelection()
+    view = FreeCADGui.activeDocument().activeView()
+    view.viewIsometric()
+    view.fitAll()
+    pump(0.3)
+    path = os.path.join(PICTURES, name)
+    view.saveImage(path, width, height, "White")
+    for obj_name, visible in saved.items():
+        document.getObject(obj_name).ViewObject.Visibility = visible
+    return path
+
+
+def run_creating(command, selected, prefix):
+    """Run a command that adds an object and opens its task panel: (the object, the panel)."""
+    from dscarver_wb.app import panels
+
+    select(selected)
+    FreeCADGui.runCommand(command)
+    pump(0.3)
+    return [o for o in FreeCAD.ActiveDocument.Objects if o.Name.startswith(prefix)][-1], panels.current
+
+
+def step_workbench(out):
+    main_window().resize(1400, 1000)
+    combo = [d for d in main_window().findChildren(QtGui.QDockWidget) if d.objectName() == "Combo View"]
+    if combo:   # room for the task panels in the screenshots
+        main_window().resizeDocks(combo, [430], QtCore.Qt.Horizontal)
+    FreeCADGui.activateWorkbench("DSCarverWorkbench")
+    out.update({"active_workbench": FreeCADGui.activeWorkbench().__class__.__name__,
+           "menus": [a.text().replace("&", "") for a in main_window().menuBar().actions()],
+           "toolbars": [t.windowTitle() for t in main_window().findChildren(QtGui.QToolBar) if t.isVisible()]})
+    from dscarver_wb.app.partmesh import mesh_to_feature
+    from dscarver_wb.core.sample_models import blob
+
+    document = FreeCAD.newDocument("Probe")
+    context["part"] = mesh_to_feature(document, blob(4), "Blob")
+    document.recompute()
+    FreeCADGui.Selection.clearSelection()
+    out["without_selection"] = {name: active(name) for name in COMMANDS}
+    out["tooltips"] = {name: FreeCADGui.Command.get(name).getInfo()["toolTip"] for name in COMMANDS}
+    out["icons"] = {name: FreeCADGui.Command.get(name).getInfo()["pixmap"] for name in COMMANDS}
+    select(context["part"])
+    out["with_part"] = {name: active(name) for name in COMMANDS}
+    main_window().grab().save(os.path.join(PICTURES, "workbench-loaded.png"))
+
+
+def step_inspect(out):
+    select(context["part"])
+    FreeCADGui.runCommand("DSCarver_Inspect")
+    pump(0.2)
+    out["report"] = report_text()
+
+
+def step_accessibility(out):
+    analysis, panel = run_creating("DSCarver_Accessibility", context["part"], "Accessibility")
+    context["analysis"] = analysis
+    from dscarver_wb.app import panels
+    out.update({"panel": type(panel).__name__, "dialog_open": FreeCADGui.Control.activeDialog(),
+           "part_hidden": not context["part"].ViewObject.Visibility})
+    ball = panel.fields.widgets["BallDiameter"]
+    out["ball_text"] = ball.text()
+    ball.setProperty("rawValue", 0.0)
+    pump(0.1)
+    out["message_ball_zero"] = panel.messages.label.text()
+    out["ok_enabled_ball_zero"] = task_button(QtGui.QDialogButtonBox.Ok).isEnabled()
+    ball.setProperty("rawValue", 4.0)
+    panel.fields.widgets["TiltLimit"].setProperty("rawValue", 200.0)
+    pump(0.1)
+    out["message_tilt"] = panel.messages.label.text()
+    panel.fields.widgets["TiltLimit"].setProperty("rawValue", 90.0)
+    pump(0.1)
+    out["message_fixed"] = panel.messages.label.text()
+    out["ok_enabled_fixed"] = task_button(QtGui.QDialogButtonBox.Ok).isEnabled()
+
+    # OK starts the analysis; Esc during it, answered yes, cancels it.
+    def press_escape():
+        bar = main_window().statusBar()
+        out["indicator_text"] = [bar.currentMessage()] + [w.text() for w in bar.findChildren(QtGui.QLabel) if w.isVisible()] \
+            + [b.text() for b in bar.findChildren(QtGui.QProgressBar)]
+        bars = [b for b in main_window().findChildren(QtGui.QProgressBar) if b.isVisible()]
+        out["indicator_visible"] = bool(bars)
+        QtGui.QApplication.postEvent(main_window(), QtGui.QKeyEvent(QtCore.QEvent.KeyPress, QtCore.Qt.Key_Escape,
+                                                                    QtCore.Qt.NoModifier))
+        QtCore.QTimer.singleShot(400, answer_yes)
+
+    def answer_yes():
+        box = QtGui.QApplication.activeModalWidget()
+        out["abort_question"] = box.text() if hasattr(box, "text") else repr(box)
+        box.button(QtGui.QMessageBox.Yes).click()
+
+    QtCore.QTimer.singleShot(3500, press_escape)
+    started = time.time()
+    click_ok()
+    out["cancelled_after_s"] = time.time() - started
+    out["state_after_cancel"] = list(analysis.State)
+    out["status_after_cancel"] = analysis.getStatusString()
+    out["report_after_cancel"] = report_text()[-600:]
+    # Double-click opens the panel again; OK computes it.
+    FreeCADGui.ActiveDocument.setEdit(analysis.Name, 0)
+    pump(0.3)
+    out["reopened"] = type(panels.current).__name__ if FreeCADGui.Control.activeDialog() else None
+    started = time.time()
+    click_ok()
+    out["analysis_s"] = time.time() - started
+    out["state"] = list(analysis.State)
+    out["cells"] = analysis.Cells
+    out["view_proxy"] = type(analysis.ViewObject.Proxy).__name__
+    out["png"] = screenshot("accessibility-view.png")
+
+
+def step_setups(out):
+    decomposition, panel = run_creating("DSCarver_Setups", context["analysis"], "Setups")
+    context["setups"] = decomposition
+    out.update({"panel": type(panel).__name__})
+    panel.fields.widgets["MinPatchCells"].setValue(0)
+    pump(0.1)
+    out["message_min_cells"] = panel.messages.label.text()
+    panel.fields.widgets["MinPatchCells"].setValue(4)
+    pump(0.1)
+    out["ok_enabled"] = click_ok()
+    out["state"] = list(decomposition.State)
+    out["counts"] = [decomposition.SetupCount, decomposition.PatchCount]
+    out["view_proxy"] = type(decomposition.ViewObject.Proxy).__name__
+    out["by_patch_png"] = screenshot("setups-view.png")
+    decomposition.ViewObject.ColorBy = "Setup"
+    pump(0.2)
+    out["by_setup_png"] = screenshot("setups-by-setup.png")
+    decomposition.ViewObject.ColorBy = "Patch"
+    select(decomposition)
+    out["active_with_setups"] = {name: active(name) for name in COMMANDS}
+
+
+def step_finish_setups(out):
+    decomposition = context["setups"]
+    select(decomposition)
+    started = time.time()
+    FreeCADGui.runCommand("DSCarver_FermatFinish")
+    pump(0.2)
+    out.update({"finish_s": time.time() - started})
+    jobs = [o for o in FreeCAD.ActiveDocument.Objects if hasattr(o, "Operations") and hasattr(o, "Tools")]
+    out["jobs"] = [j.Label for j in jobs]
+    out["ops_per_job"] = [[op.Label for op in j.Operations.Group] for j in jobs]
+    ops = [op for j in jobs for op in j.Operations.Group]
+    out["op_states"] = [list(op.State) for op in ops]
+    out["op_runs"] = [op.CuttingRuns for op in ops]
+    out["op_commands"] = [len(op.Path.Commands) for op in ops]
+    context["setup_jobs"], context["setup_ops"] = jobs, ops
+    # Running it again adds nothing: every patch already has its operation in its Job.
+    select(decomposition)
+    FreeCADGui.runCommand("DSCarver_FermatFinish")
+    pump(0.2)
+    out["ops_after_second_run"] = sum(len(j.Operations.Group) for j in jobs)
+    out["jobs_after_second_run"] = len([o for o in FreeCAD.ActiveDocument.Objects if hasattr(o, "Operations")])
+
+
+def op_panel_page(op):
+    panel = op.ViewObject.Proxy.panel
+    page = [p for p in panel.featurePages if type(p).__name__ == "FinishPage"][0]
+    return panel, page
+
+
+def step_op_panel(out):
+    op = context["setup_ops"][0]
+    FreeCADGui.ActiveDocument.setEdit(op.Name, 0)   # what a double-click does
+    pump(0.3)
+    panel, page = op_panel_page(op)
+    out.update({"pages": [p.getTitle(op) for p in panel.featurePages],
+           "toolbox": [panel.form.itemText(i) for i in range(panel.form.count())] if hasattr(panel.form, "itemText") else None,
+           "tool_controller_text": page.form.toolController.currentText(),
+           "coolant_items": [page.form.coolantController.itemText(i) for i in range(page.form.coolantController.count())],
+           "scallop_text": page.fields.widgets["ScallopHeight"].text(),
+           "results_text": page.form.findChild(QtGui.QLabel, "results").text()})
+    scallop = page.fields.widgets["ScallopHeight"]
+    scallop.setProperty("rawValue", 0.0)
+    pump(0.1)
+    out["message_zero_scallop"] = page.messages.label.text()
+    out["ok_enabled_zero_scallop"] = task_button(QtGui.QDialogButtonBox.Ok).isEnabled()
+    scallop.setProperty("rawValue", 0.02)
+    pump(0.1)
+    out["message_fixed"] = page.messages.label.text()
+    out["ok_enabled"] = click_ok()
+    out["state"] = list(op.State)
+    out["report_after_ok"] = report_text()[-800:]
+    out["dialog_closed"] = not FreeCADGui.Control.activeDialog()
+    # The op's patch coloured by simulated scallop height, in its Job.
+    op.ViewObject.ShowScallop = True
+    pump(0.5)
+    out["scallop_report"] = [line for line in report_text().splitlines() if "simulated scallop" in line][-1:]
+    out["scallop_png"] = screenshot("finish-scallop-view.png", show=[op])
+    op.ViewObject.ShowScallop = False
+
+
+def step_surface_finish(out):
+    """A surface in a Job of the user's own: the relief mesh, its Job made in document
+    coordinates with a ball-end tool controller; select both, Fermat finish, OK in its panel."""
+    from dscarver_wb.app import cam
+    from dscarver_wb.app.partmesh import mesh_to_feature
+    from dscarver_wb.core.mesh import TriMesh
+    from dscarver_wb.core.sample_models import relief
+
+    document = FreeCAD.newDocument("Relief")
+    big = relief(61)
+    surface = mesh_to_feature(document, TriMesh(0.5 * big.vertices, big.faces, "relief"), "Relief")
+    controller = cam.ball_end_controller(document, 4.0, 8.0, 4.0, name="TC 4 mm ball end")
+    job = cam.create_job(document, "ReliefJob", 0.5 * big.vertices, controller)
+    document.recompute()
+    context["relief"], context["relief_job"] = surface, job
+    select(surface, job)
+    out.update({"active": active("DSCarver_FermatFinish")})
+    FreeCADGui.runCommand("DSCarver_FermatFinish")
+    pump(0.3)
+    op = [o for o in job.Operations.Group][-1]
+    panel, page = op_panel_page(op)
+    out["deletes_on_cancel"] = panel.deleteOnReject
+    out["surface_frame"] = page.fields.widgets["SurfaceFrame"].currentText()
+    page.fields.widgets["ScallopHeight"].setProperty("rawValue", 0.1)
+    page.fields.widgets["PointSpacing"].setProperty("rawValue", 0.4)
+    pump(0.1)
+    out["ok_enabled"] = click_ok()
+    out["state"] = list(op.State)
+    out["status"] = op.getStatusString()
+    out["runs"] = op.CuttingRuns
+    out["commands"] = len(op.Path.Commands)
+    zs = [c.Parameters["Z"] for c in op.Path.Commands if c.Name == "G1" and "Z" in c.Parameters]
+    out["path_z_range"] = [min(zs), max(zs)]
+    out["relief_z_range"] = [surface.Mesh.BoundBox.ZMin, surface.Mesh.BoundBox.ZMax]
+    context["relief_op"] = op
+    out["png"] = screenshot("finish-path-in-job.png", show=[surface, op])
+    op.ViewObject.ShowScallop = True
+    pump(0.3)
+    out["scallop_png"] = screenshot("finish-relief-scallop.png", show=[op])
+    op.ViewObject.ShowScallop = False
+
+
+def step_simulator(out):
+    from PathScripts import PathSimulatorGui
+
+    job = context["relief_job"]
+    select(job)
+    simulation = PathSimulatorGui.PathSimulation()
+    simulation.Activate()
+    pump(0.3)
+    simulation.SimFF()
+    started = time.time()
+    while simulation.iprogress < simulation.numCommands and time.time() - started < 240:
+        pump(0.2)
+    out.update({"commands": simulation.numCommands, "simulated": simulation.iprogress,
+           "seconds": time.time() - started})
+    simulation.EndSimulation()
+    out["cut_facets"] = simulation.cutMaterial.Mesh.CountFacets
+    out["cut_surface_facets"] = simulation.cutMaterialIn.Mesh.CountFacets
+    # The simulator's stock: its walls and, in its own colour, the surface the cutter left.
+    out["png"] = screenshot("simulator-relief.png", show=[simulation.cutMaterial, simulation.cutMaterialIn])
+    simulation.accept()
+    FreeCADGui.Control.closeDialog()
+    pump(0.2)
+
+
+def step_post(out):
+    job = context["relief_job"]
+    path = os.path.join(PICTURES, "relief.ngc")
+    job.PostProcessor = "linuxcnc"
+    job.PostProcessorArgs = "--no-header --no-show-editor"
+    job.PostProcessorOutputFile = path
+    FreeCAD.ParamGet("User parameter:BaseApp/Preferences/Mod/Path").SetString(
+        "PostProcessorOutputPolicy", "Append Unique ID on conflict")
+    select(job)
+    FreeCADGui.runCommand("Path_Post")
+    pump(0.5)
+    out.update({"exists": os.path.isfile(path)})
+    if out["exists"]:
+        text = open(path).read()
+        out["g1_lines"] = sum(1 for line in text.splitlines() if line.startswith("G1"))
+        out["has_tool_change"] = "M6" in text
+        out["head"] = text[:400]
+    out["op_g1"] = sum(1 for c in context["relief_op"].Path.Commands if c.Name == "G1")
+
+
+def step_error_state(out):
+    op = context["relief_op"]
+    op.ScallopHeight = 5.0     # more than the 2 mm ball radius: impossible
+    FreeCAD.ActiveDocument.recompute()
+    pump(0.2)
+    out.update({"state": list(op.State), "status": op.getStatusString(),
+                "in_report": f"{op.Label}: a scallop of 5 mm is not smaller than the ball radius" in report_text()})
+    out["report_tail"] = report_text()[-500:]
+    op.ScallopHeight = 0.1
+    FreeCAD.ActiveDocument.recompute()
+    out["state_after_fix"] = list(op.State)
+
+
+def step_carve(out):
+    from dscarver_wb.app import panels
+
+    FreeCAD.setActiveDocument("Probe")
+    FreeCADGui.setActiveDocument("Probe")
+    from dscarver_wb.app.partmesh import mesh_to_feature
+    from dscarver_wb.core.sample_models import blob
+
+    document = FreeCAD.ActiveDocument
+    part = mesh_to_feature(document, blob(3), "SmallBlob")
+    document.recompute()
+    before = len(document.Objects)
+    select(part)
+    FreeCADGui.runCommand("DSCarver_Carve")
+    pump(0.3)
+    panel = panels.current
+    out.update({"panel": type(panel).__name__})
+    panel.widgets["ScallopHeight"].setProperty("rawValue", 3.0)
+    pump(0.1)
+    out["message_big_scallop"] = panel.messages.label.text()
+    panel.set_values({"ScallopHeight": 0.1, "CellCount": 600, "DirectionCount": 300, "OrientationCount": 300,
+                      "Kinematics": "3-Axis"})
+    pump(0.1)
+    started = time.time()
+    out["ok_enabled"] = click_ok()
+    out["carve_s"] = time.time() - started
+    carving = panel.carving
+    out["carved"] = carving is not None
+    if carving is not None:
+        out["jobs"] = [job.Label for _, job, _ in carving.jobs]
+        out["ops"] = [[op.Label for op in ops] for _, _, ops in carving.jobs]
+        out["states"] = [list(op.State) for _, _, ops in carving.jobs for op in ops]
+        out["setups"] = carving.setups.SetupCount
+    out["added_objects"] = len(document.Objects) - before
+
+
+def step_compare(out):
+    from dscarver_wb.app import panels
+
+    decomposition = context["setups"]
+    FreeCAD.setActiveDocument(decomposition.Document.Name)
+    FreeCADGui.setActiveDocument(decomposition.Document.Name)
+    select(decomposition)
+    FreeCADGui.runCommand("DSCarver_Compare")
+    pump(0.3)
+    panel = panels.current
+    out.update({"panel": type(panel).__name__, "patch": panel.values()["Patch"]})
+    panel.widgets["Patch"].setValue(99)
+    out["patch_99_becomes"] = panel.values()["Patch"]   # the spin box holds the patches there are
+    panel.widgets["ScallopHeight"].setProperty("rawValue", 3.0)
+    pump(0.1)
+    out["message_big_scallop"] = panel.messages.label.text()
+    panel.set_values({"Patch": out["patch"], "ScallopHeight": 0.1})
+    pump(0.1)
+    started = time.time()
+    panel.form.findChild(QtGui.QPushButton, "run").click()
+    out["compare_s"] = time.time() - started
+    table = panel.form.findChild(QtGui.QTableWidget, "table")
+    out["columns"] = [table.horizontalHeaderItem(i).text() for i in range(table.columnCount())]
+    out["rows"] = [table.verticalHeaderItem(i).text() for i in range(table.rowCount())]
+    out["segments"] = [table.item(0, i).text() for i in range(table.columnCount())]
+    out["pictures"] = panel.pictures
+    out["image_views"] = [w.windowTitle() for w in main_window().findChildren(QtGui.QMdiSubWindow)]
+    main_window().grab().save(os.path.join(PICTURES, "compare-panel.png"))
+    out["ok_enabled"] = click_ok()
+
+
+def step_cli_document(out):
+    """A document `dscarver carve` saved without the GUI, opened in it."""
+    document = FreeCAD.openDocument(os.environ["DSCARVER_GUI_PROBE_CLI_DOC"])
+    pump(0.5)
+    views = {}
+    for obj in document.Objects:
+        kind = type(getattr(obj, "Proxy", None)).__name__
+        if kind in ("AccessibilityFeature", "SetupsFeature", "ObjectFermatFinish", "ObjectJob"):
+            views.setdefault(kind, []).append(type(obj.ViewObject.Proxy).__name__)
+    out["views"] = views
+    job = [o for o in document.Objects if type(getattr(o, "Proxy", None)).__name__ == "ObjectJob"][0]
+    out["job_children"] = len(job.ViewObject.claimChildren())
+    op = job.Operations.Group[0]
+    FreeCADGui.ActiveDocument.setEdit(op.Name, 0)
+    pump(0.3)
+    panel, _ = op_panel_page(op)
+    out["op_panel_pages"] = [p.getTitle(op) for p in panel.featurePages]
+    task_button(QtGui.QDialogButtonBox.Cancel).click()
+    pump(0.3)
+    setups = [o for o in document.Objects if type(getattr(o, "Proxy", None)).__name__ == "SetupsFeature"][0]
+    out["coloured"] = distinct_colours(screenshot("cli-document.png", show=[setups]))
+
+
+def distinct_colours(path):
+    image = QtGui.QImage(path)
+    return len({image.pixel(x, y) for x in range(0, image.width(), 4) for y in range(0, image.height(), 4)})
+
+
+STEPS = [step_workbench, step_inspect, step_accessibility, step_setups, step_finish_setups, step_op_panel,
+         step_surface_finish, step_simulator, step_post, step_error_state, step_carve, step_compare,
+         step_cli_document]
 
 
 def probe():
-    result = {}
-    main_window = FreeCADGui.getMainWindow()
-    try:
-        main_window.resize(1280, 900)
-        FreeCADGui.activateWorkbench("DSCarverWorkbench")
-        result["active_workbench"] = FreeCADGui.activeWorkbench().__class__.__name__
-        result["menus"] = [a.text().replace("&", "") for a in main_window.menuBar().actions()]
-        result["toolbars"] = [t.windowTitle() for t in main_window.findChildren(QtGui.QToolBar)
-                              if t.isVisible()]
-        from dscarver_wb.app.partmesh import mesh_to_feature
-        from dscarver_wb.core.sample_models import blob
-
-        document = FreeCAD.newDocument("Probe")
-        part = mesh_to_feature(document, blob(4), "Blob")
-        document.recompute()
-        result["inspect_active_without_selection"] = FreeCADGui.Command.get("DSCarver_Inspect").isActive() \
-            if hasattr(FreeCADGui, "Command") else None
-        FreeCADGui.Selection.clearSelection()
-        FreeCADGui.Selection.addSelection(part)
-        FreeCADGui.runCommand("DSCarver_Inspect")
-        FreeCADGui.activeDocument().activeView().viewIsometric()
-        FreeCADGui.SendMsgToActiveView("ViewFit")
-        for _ in range(20):
-            QtGui.QApplication.processEvents()
-        result["report"] = report_text(main_window)
-        main_window.grab().save(os.environ["DSCARVER_GUI_PROBE_PNG"])
-        # The 3D view renders off-screen on its own (a window grab leaves GL content blank).
-        view_png = os.environ["DSCARVER_GUI_PROBE_PNG"].replace(".png", "-view.png")
-        FreeCADGui.Selection.clearSelection()
-        FreeCADGui.activeDocument().activeView().saveImage(view_png, 800, 600, "White")
-        result["view_png"] = view_png
-
-        # Accessibility analysis of the same part, through the command, shown in its colours.
-        FreeCADGui.Selection.clearSelection()
-        result["accessibility_active_without_selection"] = FreeCADGui.Command.get(
-            "DSCarver_Accessibility").isActive() if hasattr(FreeCADGui, "Command") else None
-        FreeCADGui.Selection.addSelection(part)
-        FreeCADGui.runCommand("DSCarver_Accessibility")
-        analysis = [o for o in document.Objects if o.Name.startswith("Accessibility")][0]
-        result["accessibility_state"] = list(analysis.State)
-        result["accessibility_cells"] = analysis.Cells
-        result["accessibility_view_proxy"] = type(analysis.ViewObject.Proxy).__name__
-        result["part_hidden"] = not part.ViewObject.Visibility
-        FreeCADGui.Selection.clearSelection()
-        view = FreeCADGui.activeDocument().activeView()
-        view.viewIsometric()
-        view.fitAll()
-        for _ in range(20):
-            QtGui.QApplication.processEvents()
-        accessibility_png = os.environ["DSCARVER_GUI_PROBE_PNG"].replace(".png", "-accessibility.png")
-        view.saveImage(accessibility_png, 1000, 600, "White")
-        result["accessibility_png"] = accessibility_png
-
-        # Setup decomposition of that analysis, through its command, coloured by patch.
-        FreeCADGui.Selection.clearSelection()
-        result["setups_active_without_selection"] = FreeCADGui.Command.get(
-            "DSCarver_Setups").isActive() if hasattr(FreeCADGui, "Command") else None
-        FreeCADGui.Selection.addSelection(analysis)
-        FreeCADGui.runCommand("DSCarver_Setups")
-        decomposition = [o for o in document.Objects if o.Name.startswith("Setups")][0]
-        result["setups_state"] = list(decomposition.State)
-        result["setups_counts"] = [decomposition.SetupCount, decomposition.PatchCount]
-        result["setups_view_proxy"] = type(decomposition.ViewObject.Proxy).__name__
-        FreeCADGui.Selection.clearSelection()
-        view.viewIsometric()
-        view.fitAll()
-        for _ in range(20):
-            QtGui.QApplication.processEvents()
-        setups_png = os.environ["DSCARVER_GUI_PROBE_PNG"].replace(".png", "-setups.png")
-        view.saveImage(setups_png, 1000, 600, "White")
-        result["setups_png"] = setups_png
-        decomposition.ViewObject.ColorBy = "Setup"
-        for _ in range(5):
-            QtGui.QApplication.processEvents()
-        by_setup_png = os.environ["DSCARVER_GUI_PROBE_PNG"].replace(".png", "-setups-by-setup.png")
-        view.saveImage(by_setup_png, 1000, 600, "White")
-        result["setups_by_setup_png"] = by_setup_png
-        FreeCAD.closeDocument(document.Name)
-    except Exception:
-        result["error"] = traceback.format_exc()
-    with open(OUT, "w") as out:
-        json.dump(result, out)
+    wanted = os.environ.get("DSCARVER_GUI_PROBE_STEPS")   # a few steps only, while developing
+    for step in STEPS:
+        if wanted and step.__name__[len("step_"):] not in wanted.split(",") and step is not step_workbench:
+            continue
+        name = step.__name__[len("step_"):]
+        started = time.time()
+        result[name] = {}
+        try:
+            step(result[name])
+        except Exception:
+            result[name]["error"] = traceback.format_exc()
+            if FreeCADGui.Control.activeDialog():
+                FreeCADGui.Control.closeDialog()
+        result[name]["seconds"] = time.time() - started
+        with open(OUT, "w") as out:
+            json.dump(result, out, default=str)
     os._exit(0)  # leave without the exit dialogs a GUI session would show
 
 

@@ -103,7 +103,7 @@ def test_accessibility_of_a_slotted_block_with_picture_json_and_document(tmp_pat
     assert summary["inaccessible_regions"][0]["reason"] == "ball does not fit"
     assert 0 < summary["inaccessible_area"] < 0.2 * summary["area"]
     for stage in ("cells", "ray casting"):
-        assert f"dscarver: {stage} ..." in result.stderr  # a progress line per stage
+        assert f": {stage} ..." in result.stderr  # a progress line per stage, named by its object
     from matplotlib.image import imread
     assert imread(str(png)).shape[:2] == (1100, 1100)
     assert document.stat().st_size > 10_000
@@ -138,7 +138,7 @@ def test_setups_of_the_tee_with_picture_and_json(tmp_path):
     assert summary["setups"] == 2 and summary["exact_setups"] == 2 and summary["proven_minimum"]
     assert summary["patches"] == len(summary["patch_list"]) >= 2
     assert all(0.0 <= p["a_deg"] <= 90.0 for p in summary["patch_list"])
-    assert "dscarver: setup cover ..." in result.stderr
+    assert ": setup cover ..." in result.stderr
     assert png.stat().st_size > 20_000
 
 
@@ -171,7 +171,7 @@ def test_carve_writes_programs_sheet_report_and_document(tmp_path):
     assert report["cutting_runs"] == report["patches"] == sum(len(s["patches"]) for s in sheet["setups"])
     assert (out / "tee.FCStd").is_file()
     # One progress line per stage on stderr, the summary on stdout.
-    assert "dscarver: setup cover ..." in result.stderr and "post-processing Setup2 (grbl)" in result.stderr
+    assert ": setup cover ..." in result.stderr and "post-processing Setup2 (grbl)" in result.stderr
     assert "2 programs" in result.stdout and "wrote" in result.stdout
 
 

@@ -144,8 +144,8 @@ class TestCarveXYZAC(CarvedBlob):
             for op in ops:
                 op.touch()
             document.recompute()
-            jobs = sorted((o for o in document.Objects if o.Name.startswith("Setup") and hasattr(o, "Operations")),
-                          key=lambda j: j.Name)
+            jobs = sorted((o for o in document.Objects if o.Label.startswith("Setup") and hasattr(o, "Operations")),
+                          key=lambda j: j.Label)
             for k, job in enumerate(jobs):
                 again = cam.post_job(job, "linuxcnc", os.path.join(self.folder, f"again{k + 1}.nc"))
                 with open(os.path.join(self.folder, f"blob-setup{k + 1}.nc")) as handle:
@@ -301,3 +301,120 @@ class TestFinishOperationInput(unittest.TestCase):
         with self.assertRaises(DSCarverError):
             finish_document(relief(21), (0, 0, 0), options())
         self.assertEqual(set(FreeCAD.listDocuments()), before)
+
+
+class TestChainInAUsersDocument(unittest.TestCase):
+    """What the GUI's Carve and Fermat finish commands do, without the GUI: the chain inside a
+    document the user already has, Jobs found again, nothing left behind by a failure."""
+
+    def setUp(self):
+        self.document = FreeCAD.newDocument("UsersDocument")
+        from dscarver_wb.app.partmesh import mesh_to_feature
+
+        self.part = mesh_to_feature(self.document, blob(3), "Part")
+        self.document.recompute()
+
+    def tearDown(self):
+        FreeCAD.closeDocument(self.document.Name)
+
+    def test_carve_part_reuses_its_jobs_and_a_second_decomposition_names_its_own(self):
+        from dscarver_wb.app.carve import _controller_factory, carve_part
+
+        first = carve_part(self.document, self.part, options())
+        ops = [op for _, _, job_ops in first.jobs for op in job_ops]
+        self.assertEqual(len(ops), first.setups.PatchCount)
+        self.assertTrue(all(job.Name.startswith("Job") for _, job, _ in first.jobs))  # FreeCAD's CAM commands find them
+        # The same decomposition again: its Jobs are found, every patch already has its operation.
+        again = cam.carve_jobs(self.document, first.setups, _controller_factory(self.document, options()),
+                               "xyzac-trt")
+        self.assertEqual([job.Name for _, job, _ in again], [job.Name for _, job, _ in first.jobs])
+        self.assertEqual([ops for _, _, ops in again], [[] for _ in again])
+        # A second carve of another part in the same document says whose Jobs and operations it adds.
+        from dscarver_wb.app.partmesh import mesh_to_feature
+
+        other = mesh_to_feature(self.document, blob(2), "Other")
+        second = carve_part(self.document, other, options())
+        for _, job, job_ops in second.jobs:
+            self.assertTrue(job.Label.endswith(f" of {other.Label}"), job.Label)
+            self.assertTrue(all(op.Label.endswith(f" of {other.Label}") for op in job_ops))
+            self.assertNotIn("Invalid", job_ops[0].State)
+
+    def test_a_failing_carve_leaves_the_document_as_it_was(self):
+        from dscarver_wb.app.carve import carve_part
+
+        before = [o.Name for o in self.document.Objects]
+        with self.assertRaises(DSCarverError) as caught:
+            carve_part(self.document, self.part, options(finish=dict(QUICK, PointSpacing=0.0)))
+        self.assertIn("point spacing must be positive", str(caught.exception))
+        self.assertEqual([o.Name for o in self.document.Objects], before)
+
+    def test_a_cancel_leaves_the_object_in_error_with_its_results_cleared(self):
+        from dscarver_wb.app import accessibility, progress
+        from dscarver_wb.core.errors import Cancelled
+
+        analysis = accessibility.create(self.document, self.part, **COARSE)
+        self.document.recompute()
+        self.assertEqual(analysis.Cells, 400)
+        seen = []
+
+        def cancel_at_ray_casting(stage, fraction):
+            seen.append(stage)
+            if "ray casting" in stage:
+                raise Cancelled("cancelled by the user", stage.split(":")[0], "recompute the object to run it again")
+
+        analysis.Seed = 1
+        with progress.reporting(cancel_at_ray_casting):
+            self.document.recompute()
+        self.assertIn("Invalid", analysis.State)
+        self.assertTrue(analysis.getStatusString().startswith("cancelled by the user"))
+        self.assertEqual(analysis.Cells, 0)
+        self.assertTrue(all(stage.startswith(f"{analysis.Label}: ") for stage in seen))  # stages name their object
+        analysis.touch()
+        self.document.recompute()
+        self.assertEqual(analysis.Cells, 400)
+
+
+class TestSurfaceInTheJobsFrame(unittest.TestCase):
+    """A surface finished in a Job of the user's own keeps the document's coordinates."""
+
+    def setUp(self):
+        from dscarver_wb.app.partmesh import mesh_to_feature
+
+        self.document = FreeCAD.newDocument("SurfaceJob")
+        big = relief(31)
+        # Off the origin, as a user's part would be: the path must stay where the part is.
+        self.mesh = TriMesh(0.4 * big.vertices + [40.0, -15.0, 7.0], big.faces, "relief")
+        self.surface = mesh_to_feature(self.document, self.mesh, "Relief")
+        self.controller = cam.ball_end_controller(self.document, 4.0, 8.0, 4.0)
+        self.job = cam.create_job(self.document, "Mine", self.mesh.vertices, self.controller)
+
+    def tearDown(self):
+        FreeCAD.closeDocument(self.document.Name)
+
+    def finish(self, axis, kinematics):
+        op = fermat_finish.create(self.job, self.controller, surface=self.surface, axis=axis, name="F",
+                                  SurfaceFrame="Job", Kinematics=kinematics, ScallopHeight=SCALLOP, **QUICK)
+        self.document.recompute()
+        return op
+
+    def test_along_z_the_path_lies_on_the_surface_where_it_is(self):
+        op = self.finish((0, 0, 1), "3-Axis")
+        self.assertNotIn("Invalid", op.State, op.getStatusString())
+        tips = np.array([[c.Parameters["X"], c.Parameters["Y"], c.Parameters["Z"]] for c in op.Path.Commands
+                         if c.Name == "G1" and "X" in c.Parameters])
+        distance, _, _ = NearestPoints(self.mesh).nearest(tips + [0.0, 0.0, 2.0])   # the ball centres
+        self.assertGreater(float(distance.min()), 2.0 - 0.003)        # no gouge ...
+        self.assertLess(float(np.median(distance)), 2.0 + 0.01)       # ... and the ball on the surface
+        self.assertFalse(any("A" in c.Parameters for c in op.Path.Commands))
+        self.assertEqual((op.AAngle.Value, op.CAngle.Value), (0.0, 0.0))
+
+    def test_a_tilted_axis_needs_the_tilting_table(self):
+        op = self.finish((0.0, -0.5, 1.0), "XYZAC-TRT")
+        self.assertNotIn("Invalid", op.State, op.getStatusString())
+        self.assertAlmostEqual(op.AAngle.Value, np.degrees(np.arctan(0.5)), places=6)
+        rotary = [c for c in op.Path.Commands if "A" in c.Parameters]
+        self.assertEqual([c.Name for c in rotary], ["G0"])
+        op.Kinematics = "3-Axis"
+        self.document.recompute()
+        self.assertIn("Invalid", op.State)
+        self.assertIn("a 3-axis program in the Job's frame cuts along +Z", op.getStatusString())

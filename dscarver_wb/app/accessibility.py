@@ -27,7 +27,7 @@ from ..core.cutter import Cutter
 from ..core.directions import SAMPLINGS
 from ..core.errors import DSCarverError, InputError
 from . import progress
-from .feature import Stateless, add_properties, has_result, write_result
+from .feature import Stateless, add_properties, failed, has_result, write_result
 from .partmesh import mesh_from_object
 from .toolbits import cutter_from_tool_controller
 
@@ -125,11 +125,11 @@ class AccessibilityFeature(Stateless):
                 raise InputError("no part is linked", obj.Label,
                                  "set the Part property to a mesh or a Part shape")
             cutter = self.cutter(obj)
-            result = analyse(mesh_from_object(obj.Part), cutter, self.settings(obj), progress=progress.report)
+            result = analyse(mesh_from_object(obj.Part), cutter, self.settings(obj),
+                             progress=lambda stage, fraction: progress.report(f"{obj.Label}: {stage}", fraction))
         except DSCarverError as exc:
             self._clear(obj)
-            FreeCAD.Console.PrintError(f"{obj.Label}: {exc}\n")
-            raise
+            raise failed(obj, exc) from None
         self._store(obj, result)
 
     # Results

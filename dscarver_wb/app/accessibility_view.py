@@ -53,9 +53,26 @@ class ResultView(Stateless):
     Subclasses name MODE, ICON, INPUT and draw the result in `draw(root, result)`."""
 
     MODE, ICON, INPUT = "Result", "dscarver.svg", None
+    PANEL = None    # the panels.ObjectPanel class that edits the object (by name)
 
     def __init__(self, vobj):
         vobj.Proxy = self
+
+    def setEdit(self, vobj, mode=0):
+        """Double-click (or a command) opens the object's task panel."""
+        if mode != 0 or self.PANEL is None:
+            return False
+        from . import panels
+
+        created, self.created = getattr(self, "created", False), False
+        panels.show(getattr(panels, self.PANEL)(vobj.Object, created))
+        return True
+
+    def unsetEdit(self, vobj, mode=0):
+        import FreeCADGui
+
+        FreeCADGui.Control.closeDialog()
+        return True
 
     def attach(self, vobj):
         self.Object = vobj.Object
@@ -102,6 +119,7 @@ class ResultView(Stateless):
 
 class ViewProviderAccessibility(ResultView):
     MODE, ICON, INPUT = "Reach", "accessibility.svg", "Part"
+    PANEL = "AccessibilityPanel"
 
     def draw(self, root, result):
         cells = result.cells

@@ -22,7 +22,7 @@ from scipy.spatial import ConvexHull
 from ..core.errors import InputError
 from ..core.kinematics import program_frame
 from . import fermat_finish
-from .pathcompat import Path, PathJob, PathPostProcessor, PathToolBit, PathToolController, tool_bit_folder
+from .pathcompat import Path, PathJob, PathPostProcessor, PathToolBit, PathToolController, job_gui, tool_bit_folder
 
 POSTS = ("linuxcnc", "grbl")
 POST_ARGUMENTS = "--no-header --no-show-editor"   # no time stamp: equal inputs, equal programs
@@ -112,10 +112,17 @@ def create_job(document, name: str, model_points: np.ndarray, controller):
     make_default = PathToolController.Create
     PathToolController.Create = lambda *args, **kwargs: controller
     try:
-        job = PathJob.Create(name, [stand_in])
+        # FreeCAD's CAM commands (Post, Simulator, new operations) know Jobs by a Name that
+        # starts with "Job"; the Label is what users see.
+        job = PathJob.Create(f"Job{name}", [stand_in])
     finally:
         PathToolController.Create = make_default
     job.Label = name
+    if FreeCAD.GuiUp and job.ViewObject is not None:
+        # What FreeCAD's own Job command adds in the GUI: the Job's tree and edit behaviour.
+        job.ViewObject.Proxy = job_gui().ViewProvider(job.ViewObject)
+        job.ViewObject.addExtension("Gui::ViewProviderGroupExtensionPython")
+        job.ViewObject.Proxy.deleteOnReject = False
     if controller.Name not in [tc.Name for tc in job.Tools.Group]:
         job.Proxy.addToolController(controller)
     if stand_in.ViewObject is not None:
@@ -125,26 +132,81 @@ def create_job(document, name: str, model_points: np.ndarray, controller):
 
 def carve_jobs(document, setups_obj, controller_factory, kinematics: str, **op_values) -> list:
     """One Job per plan with one finishing operation per patch; `controller_factory(job_name)` makes
-    each Job's tool controller. Returns [(JobPlan, job, [ops])]."""
+    each new Job's tool controller. A Job made earlier for the same Setups object and plan is
+    reused (with its ball-end tool controller of the analysed diameter) and patches it already
+    finishes are skipped. Returns [(JobPlan, job, [new ops])]."""
     decomposition = setups_obj.Proxy.result(setups_obj)
     V = decomposition.accessibility.mesh.vertices
+    diameter = decomposition.accessibility.cutter.diameter
+    # With several decompositions in one document, Jobs and operations say whose they are.
+    others = [o for o in document.Objects if type(getattr(o, "Proxy", None)).__name__ == "SetupsFeature"
+              and o.Name != setups_obj.Name]
+    part = getattr(setups_obj.Accessibility, "Part", None)
+    suffix = f" of {part.Label}" if others and part is not None else ""
     # All Jobs first: creating a Job recomputes the document, which would run earlier operations.
     jobs = []
     for plan in job_plans(decomposition, kinematics):
-        controller = controller_factory(plan.name)
-        jobs.append((plan, create_job(document, plan.name, V @ plan.rotation.T + plan.translation,
-                                      controller), controller))
+        job = matching_job(document, setups_obj, plan.name, kinematics)
+        controller = ball_end_of(job, diameter) if job is not None else None
+        if controller is None:
+            controller = controller_factory(plan.name)
+        if job is None:
+            job = create_job(document, plan.name, V @ plan.rotation.T + plan.translation, controller)
+            job.Label = plan.name + suffix
+            mark_job(job, setups_obj, plan.name, kinematics)
+        elif controller.Name not in [tc.Name for tc in job.Tools.Group]:
+            job.Proxy.addToolController(controller)
+        jobs.append((plan, job, controller))
     built = []
     for plan, job, controller in jobs:
+        done = {op.Patch for op in job.Operations.Group
+                if getattr(op, "Setups", None) is not None and op.Setups.Name == setups_obj.Name
+                and getattr(op, "Surface", None) is None}
         ops = []
         for k in plan.patches:
+            if k + 1 in done:
+                continue
             op = fermat_finish.create(job, controller, setups=setups_obj, patch=k + 1,
-                                      name=f"{plan.name}Patch{k + 1}",
+                                      name=f"{plan.name}Patch{k + 1}", label_suffix=suffix,
                                       Kinematics="XYZAC-TRT" if kinematics == "xyzac-trt" else "3-Axis",
                                       **op_values)
             ops.append(op)
         built.append((plan, job, ops))
     return built
+
+
+def mark_job(job, setups_obj, plan_name: str, kinematics: str) -> None:
+    """Remember which Setups object and plan a Job was made for (to find it again)."""
+    for kind, name, tip in [("App::PropertyLink", "DSCarverSetups", "The DSCarver Setups object this Job machines"),
+                            ("App::PropertyString", "DSCarverPlan", "Which of its setups (Setup1, ...)"),
+                            ("App::PropertyString", "DSCarverKinematics", "xyzac-trt or 3-axis")]:
+        if name not in job.PropertiesList:
+            job.addProperty(kind, name, "DSCarver", tip)
+            job.setEditorMode(name, 1)
+    job.DSCarverSetups, job.DSCarverPlan, job.DSCarverKinematics = setups_obj, plan_name, kinematics
+
+
+def matching_job(document, setups_obj, plan_name: str, kinematics: str):
+    for obj in document.Objects:
+        linked = getattr(obj, "DSCarverSetups", None)
+        if linked is not None and linked.Name == setups_obj.Name and obj.DSCarverPlan == plan_name \
+                and obj.DSCarverKinematics == kinematics:
+            return obj
+    return None
+
+
+def ball_end_of(job, diameter: float | None = None):
+    """The Job's first tool controller holding a ball end (of `diameter`, if given), else None."""
+    from .toolbits import cutter_from_tool_controller
+
+    for controller in job.Tools.Group:
+        try:
+            cutter = cutter_from_tool_controller(controller)
+            if diameter is None or abs(cutter.diameter - diameter) < 1e-6:
+                return controller
+        except InputError:
+            continue
+    return None
 
 
 class _Fixture:

@@ -104,10 +104,25 @@ class Carving:
 def carve_document(mesh, options: CarveOptions, listener=None, name: str = "DSCarver") -> Carving:
     """A new document holding the part, its analysis, setups and Jobs, recomputed."""
     options.check()
-    timings = {}
     document = FreeCAD.newDocument(name)
     try:
         part = mesh_to_feature(document, mesh, "Part")
+        return carve_part(document, part, options, listener, mesh.name)
+    except Exception:
+        FreeCAD.closeDocument(document.Name)   # never leave a half-built document behind
+        raise
+
+
+def carve_part(document, part, options: CarveOptions, listener=None, model: str | None = None,
+               recompute=recompute) -> Carving:
+    """The chain for `part` (a mesh or Part shape object) inside `document`: Accessibility,
+    Setups, one Job per setup with its tool controller and operations, recomputed (`recompute`
+    as above: the GUI passes one with FreeCAD's progress indicator). On any error every object it
+    added is removed again, so the document is as it was."""
+    options.check()
+    timings = {}
+    before = {o.Name for o in document.Objects}
+    try:
         started = time.perf_counter()
         analysis = accessibility.create(document, part, BallDiameter=options.cutter_diameter,
                                         FluteLength=options.flutes, ShankDiameter=options.shank,
@@ -122,9 +137,19 @@ def carve_document(mesh, options: CarveOptions, listener=None, name: str = "DSCa
         recompute(document, [op for _, _, ops in jobs for op in ops], listener)
         timings["toolpaths_s"] = time.perf_counter() - started
     except Exception:
-        FreeCAD.closeDocument(document.Name)   # never leave a half-built document behind
+        remove_added(document, before)
+        if part.ViewObject is not None:
+            part.ViewObject.Visibility = True
         raise
-    return Carving(document, part, analysis, decomposition, jobs, options, mesh.name, timings)
+    return Carving(document, part, analysis, decomposition, jobs, options, model or part.Label, timings)
+
+
+def remove_added(document, before: set) -> None:
+    """Remove the objects `document` gained since it held the objects named in `before`."""
+    for name in reversed([o.Name for o in document.Objects if o.Name not in before]):
+        if document.getObject(name) is not None:
+            document.removeObject(name)
+    document.recompute()
 
 
 def finish_document(mesh, axis, options: CarveOptions, listener=None, name: str = "DSCarver") -> Carving:

@@ -57,3 +57,13 @@ def write_result(obj, data: bytes) -> None:
 def has_result(obj) -> bool:
     path = obj.ResultFile
     return bool(path) and os.path.isfile(path) and os.path.getsize(path) > 0
+
+
+def failed(obj, error):
+    """A DSCarverError raised in a recompute: printed to the report view with the object's name,
+    and returned without its traceback, so that FreeCAD's error report shows the message, not our
+    stack (raise failed(obj, exc) from None)."""
+    import FreeCAD
+
+    FreeCAD.Console.PrintError(f"{obj.Label}: {error}\n")
+    return error.with_traceback(None)

@@ -23,9 +23,10 @@ import numpy as np
 
 from ..core.errors import DSCarverError, InputError
 from ..core.finishing import FinishSettings, finish_surface, patch_surface
-from ..core.kinematics import program_frame, setup_frame
+from ..core.kinematics import ac_angles, program_frame, setup_frame
 from ..core.mesh import surface_area
 from . import progress
+from .feature import failed
 from .partmesh import mesh_from_object, mesh_from_shape
 from .pathcompat import Path, PathOp, PathSetupSheet, PathUtils
 from .setups import placement
@@ -37,6 +38,7 @@ PATTERNS = ["FermatSpiral", "ZigZag", "ContourParallel"]
 PATTERN_OF = {"FermatSpiral": "fermat", "ZigZag": "zigzag", "ContourParallel": "contour"}
 LABEL_OF = {"FermatSpiral": "Fermat finish", "ZigZag": "Zigzag finish", "ContourParallel": "Contour finish"}
 KINEMATICS = ["XYZAC-TRT", "3-Axis"]
+SURFACE_FRAMES = ["Fixture", "Job"]
 APPROACH_MM = 2.0      # SafeHeight above the entry point by default
 
 INPUTS = [
@@ -47,6 +49,11 @@ INPUTS = [
      "of a Part shape (all of them when none are picked)", None),
     ("App::PropertyVector", "SurfaceAxis", "Patch",
      "Tool axis (tip to spindle) for the Surface, in document coordinates", FreeCAD.Vector(0, 0, 1)),
+    ("App::PropertyEnumeration", "SurfaceFrame", "Patch",
+     "Program frame of a Surface: Job keeps the document's coordinates (the Job's own frame, as "
+     "FreeCAD's operations; with XYZAC-TRT the table turns SurfaceAxis to +Z, with 3-Axis it must "
+     "be +Z); Fixture turns SurfaceAxis to +Z and centres the surface on the table, lowest point "
+     "at Z = 0 (the Job `dscarver finish` makes)", None),
     ("App::PropertyEnumeration", "Pattern", "Finish",
      "FermatSpiral: one continuous iso-scallop spiral; ZigZag: parallel passes in planes through the "
      "tool axis; ContourParallel: offsets of the patch boundary. All hold ScallopHeight", None),
@@ -80,7 +87,8 @@ RESULTS = [
 
 
 def _enumerations():
-    return {"Pattern": PATTERNS, "Kinematics": KINEMATICS, "ZigZagStepover": ["Scallop", "Constant"]}
+    return {"Pattern": PATTERNS, "Kinematics": KINEMATICS, "ZigZagStepover": ["Scallop", "Constant"],
+            "SurfaceFrame": SURFACE_FRAMES}
 
 
 class ObjectFermatFinish(PathOp.ObjectOp):
@@ -146,8 +154,16 @@ class ObjectFermatFinish(PathOp.ObjectOp):
             if not np.linalg.norm(axis) > 0:
                 raise InputError("SurfaceAxis has no length", obj.Label, "give the tool axis, e.g. (0, 0, 1)")
             axis /= np.linalg.norm(axis)
-            rotation, translation = setup_frame(axis, surface.vertices)
-            return surface, surface, axis, rotation, translation, 0.0, 0.0, kinematics
+            if obj.SurfaceFrame == "Fixture":
+                rotation, translation = setup_frame(axis, surface.vertices)
+                return surface, surface, axis, rotation, translation, 0.0, 0.0, kinematics
+            # The Job's frame: the table (A, C) turns the axis to +Z; 3-axis cannot turn it.
+            a, c = ac_angles(axis)
+            if kinematics != "xyzac-trt" and a > 1e-6:
+                raise InputError(f"a 3-axis program in the Job's frame cuts along +Z, not along SurfaceAxis "
+                                 f"({axis[0]:.3f}, {axis[1]:.3f}, {axis[2]:.3f})", obj.Label,
+                                 "set SurfaceAxis to (0, 0, 1), Kinematics to XYZAC-TRT, or SurfaceFrame to Fixture")
+            return surface, surface, axis, np.eye(3), np.zeros(3), a, c, "xyzac-trt" if a > 1e-6 else "job"
         setups = obj.Setups
         if setups is None or not hasattr(getattr(setups, "Proxy", None), "result"):
             raise InputError("neither a Setups object nor a Surface is linked", obj.Label,
@@ -172,17 +188,16 @@ class ObjectFermatFinish(PathOp.ObjectOp):
             self._execute(obj)
         except DSCarverError as exc:
             self.commandlist = []
-            self.path = None
+            self.path = self.frame = None
             self._clear(obj)
-            FreeCAD.Console.PrintError(f"{obj.Label}: {exc}\n")
-            raise
+            raise failed(obj, exc) from None
 
     def _execute(self, obj):
         surface, part, axis, rotation, translation, a, c, kinematics = self.plan(obj)
         cutter = self.cutter(obj)
         self._check_tool(obj, cutter)
-        M, b, fixture_rotation, fixture_translation = program_frame(rotation, translation, a, c,
-                                                                    kinematics, part.vertices)
+        M, b, fixture_rotation, fixture_translation = _program_frame(rotation, translation, a, c,
+                                                                     kinematics, part.vertices)
         result = finish_surface(surface, axis, cutter, self.settings(obj, M), part=part,
                                 progress=lambda stage, fraction: progress.report(f"{obj.Label}: {stage}", fraction))
         tips = result.locations.tips @ M.T + b
@@ -198,6 +213,9 @@ class ObjectFermatFinish(PathOp.ObjectOp):
                              f"set SafeHeight to about {tips[0, 2] + APPROACH_MM:.1f} mm")
         self._emit(obj, result, M, b, a, c, kinematics, clearance, safe)
         self.path = result          # in memory, for measuring (not saved with the document)
+        # Model -> fixture coordinates: where FreeCAD draws this path (its viewer undoes the
+        # A/C words) and where the Job's model lies.
+        self.frame = (fixture_rotation, fixture_translation)
         self._store(obj, result, a, c, kinematics, fixture_rotation, fixture_translation, len(surface.faces))
 
     def _check_tool(self, obj, cutter):
@@ -237,7 +255,7 @@ class ObjectFermatFinish(PathOp.ObjectOp):
 
     def _store(self, obj, result, a, c, kinematics, rotation, translation, faces):
         summary = result.summary()
-        summary.update({"a_deg": a, "c_deg": c, "kinematics": kinematics,
+        summary.update({"a_deg": a, "c_deg": c, "kinematics": "3-axis" if kinematics == "job" else kinematics,
                         "axis": result.axis.tolist(), "faces": int(faces),
                         "area_mm2": surface_area(result.surface.vertices, result.surface.faces)})
         obj.PathLength = result.length
@@ -265,11 +283,19 @@ def Create(name, obj=None, parentJob=None):
     if obj is None:
         obj = FreeCAD.ActiveDocument.addObject("Path::FeaturePython", name)
     obj.Proxy = ObjectFermatFinish(obj, OPERATION_NAME, parentJob)
+    _attach_view(obj)
     return obj
 
 
+def _attach_view(obj) -> None:
+    if FreeCAD.GuiUp and obj.ViewObject is not None:
+        from .finish_view import attach
+
+        attach(obj)
+
+
 def create(job, tool_controller, setups=None, patch: int = 1, surface=None, axis=(0.0, 0.0, 1.0),
-           name: str = "FermatFinish", **values):
+           name: str = "FermatFinish", label_suffix: str = "", **values):
     """Add a finishing operation to `job` for patch `patch` (1-based) of `setups`, or for an open
     `surface` along `axis`; `values` set its inputs (ScallopHeight=0.02, Kinematics="3-Axis").
     Heights come from the part: clearance 5 mm above its top in the program frame, the plunge
@@ -290,8 +316,9 @@ def create(job, tool_controller, setups=None, patch: int = 1, surface=None, axis
     for key, value in values.items():
         setattr(obj, key, value)
     what = LABEL_OF[obj.Pattern]
-    obj.Label = f"{what} patch {patch}" if surface is None else f"{what} {obj.Surface[0].Label}"
+    obj.Label = (f"{what} patch {patch}" if surface is None else f"{what} {obj.Surface[0].Label}") + label_suffix
     set_default_heights(obj)
+    _attach_view(obj)
     return obj
 
 
@@ -338,12 +365,18 @@ def set_default_heights(obj) -> None:
     """ClearanceHeight 5 mm above what clears the part (_clear_height); SafeHeight 2 mm above the
     highest point of the finished surface (the tip at the entry lies at or below it)."""
     surface, part, axis, rotation, translation, a, c, kinematics = obj.Proxy.plan(obj)
-    M, b, fixture_rotation, fixture_translation = program_frame(rotation, translation, a, c, kinematics,
-                                                                part.vertices)
+    M, b, fixture_rotation, fixture_translation = _program_frame(rotation, translation, a, c, kinematics,
+                                                                 part.vertices)
     clearance = _clear_height(part.vertices, M, b, fixture_rotation, fixture_translation, kinematics) + 5.0
     patch_top = float((surface.vertices @ M.T + b)[:, 2].max())
     obj.ClearanceHeight = clearance
     obj.SafeHeight = min(patch_top + APPROACH_MM, clearance)
+
+
+def _program_frame(rotation, translation, a, c, kinematics, V):
+    """core.kinematics.program_frame; "job" (a Surface in the Job's frame along +Z) is the
+    identity, as a table at A = C = 0."""
+    return program_frame(rotation, translation, a, c, "xyzac-trt" if kinematics == "job" else kinematics, V)
 
 
 def _clear_height(V, M, b, fixture_rotation, fixture_translation, kinematics) -> float:

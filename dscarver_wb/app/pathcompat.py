@@ -48,7 +48,37 @@ import FreeCAD
 import Path
 
 __all__ = ["Path", "PathJob", "PathOp", "PathPostProcessor", "PathSetupSheet", "PathToolBit",
-           "PathToolController", "PathUtil", "PathUtils", "tool_bit_folder"]
+           "PathToolController", "PathUtil", "PathUtils", "cam_command", "job_gui", "op_gui",
+           "tool_bit_folder"]
+
+
+def op_gui():
+    """FreeCAD's op view provider and task panel module (GUI only: imported on demand)."""
+    try:
+        import Path.Op.Gui.Base as PathOpGui
+    except ImportError:
+        from PathScripts import PathOpGui
+    return PathOpGui
+
+
+def job_gui():
+    """FreeCAD's Job view provider module (GUI only). Importing it also registers FreeCAD's CAM
+    commands (simulator, post, ...), as the CAM workbench does when it starts."""
+    try:
+        import Path.Main.Gui.Job as PathJobGui
+    except ImportError:
+        from PathScripts import PathJobGui
+    return PathJobGui
+
+
+def cam_command(name: str):
+    """FreeCAD's own CAM command `name` ("Post", "Simulator") under its id in this version:
+    Path_<name> (0.20, 0.21) or CAM_<name> (1.x); None when absent."""
+    import FreeCADGui
+
+    job_gui()
+    known = FreeCADGui.listCommands()
+    return next((f"{prefix}_{name}" for prefix in ("CAM", "Path") if f"{prefix}_{name}" in known), None)
 
 
 def tool_bit_folder() -> str:

@@ -20,7 +20,7 @@ import FreeCAD
 from ..core.decomposition import SOLVERS, Decomposition, DecompositionSettings, decompose
 from ..core.errors import DSCarverError, InputError
 from . import progress
-from .feature import Stateless, add_properties, has_result, write_result
+from .feature import Stateless, add_properties, failed, has_result, write_result
 
 TYPE_NAME = "DSCarver Setups"
 INPUTS = [
@@ -96,11 +96,11 @@ class SetupsFeature(Stateless):
 
     def execute(self, obj):
         try:
-            result = decompose(self._accessibility(obj), self.settings(obj), progress=progress.report)
+            result = decompose(self._accessibility(obj), self.settings(obj),
+                               progress=lambda stage, fraction: progress.report(f"{obj.Label}: {stage}", fraction))
         except DSCarverError as exc:
             self._clear(obj)
-            FreeCAD.Console.PrintError(f"{obj.Label}: {exc}\n")
-            raise
+            raise failed(obj, exc) from None
         self._store(obj, result)
 
     def result(self, obj) -> Decomposition:

@@ -39,3 +39,7 @@ class MeshError(InputError):
     def __init__(self, problem: str, where: str | None = None, fix: str | None = None, issues=()):
         self.issues = list(issues)
         super().__init__(problem, where, fix)
+
+
+class Cancelled(DSCarverError):
+    """The user stopped a long computation (FreeCAD's progress indicator, Esc)."""

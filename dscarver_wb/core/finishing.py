@@ -181,10 +181,13 @@ def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSetti
     timings = {}
     last = [started]
 
-    def lap(stage: str, fraction: float) -> None:
+    def lap(stage: str) -> None:
         now = time.perf_counter()
         timings[stage] = now - last[0]
         last[0] = now
+
+    def begin(stage: str, fraction: float) -> None:
+        """Report the stage now running (again, as it advances)."""
         if progress:
             progress(stage, fraction)
 
@@ -199,24 +202,28 @@ def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSetti
         raise InputError("the surface to finish is closed", surface.name,
                          "decompose the part into setups (dscarver carve) or give an open surface")
     flat = flat_gap(R, settings.scallop)
+    begin("refining the patch", 0.0)
     V, F, normals, tensors, _ = _refine_patch(surface.vertices, surface.faces, settings.edge_ratio * flat)
-    lap("refine", 0.1)
+    lap("refine")
     project = SurfaceProjector(V, F, normals)
     vertex_tree = cKDTree(V)
     stats = dict(loops=0, chains=0, branches=0, refine_iterations=0, widest=np.nan, narrowest=np.nan,
                  passes=0, links=0)
     if settings.pattern == "zigzag":
+        begin("zigzag passes", 0.1)
         passes = zigzag.raster(V, F, normals, tensors, axis, R, settings.scallop, settings.margin, project,
                                settings.raster_direction, settings.zigzag_stepover)
         runs, gaps, fits = passes.runs, passes.gap, passes.fits
         stats.update(passes=passes.passes, links=passes.links)
-        lap("zigzag passes", 0.5)
+        lap("zigzag passes")
     else:
         boundary = np.unique(edge_table(F).edges[edge_table(F).boundary])
+        begin("scallop field", 0.1)
         field_ = heat.scallop_field(V, F, boundary, normals, tensors, R, settings.scallop,
-                                    settings.heat_iterations, settings.margin)
+                                    settings.heat_iterations, settings.margin,
+                                    progress=lambda f: begin("scallop field", 0.1 + 0.25 * f))
         gaps, fits = field_.gap, field_.fits
-        lap("scallop field", 0.35)
+        lap("scallop field")
         step = field_.flat_gap
         offset = 0.5 * step
         count = int(np.floor((field_.phi.max() - offset) / step)) + 1
@@ -227,14 +234,16 @@ def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSetti
             raise InputError("the patch is too small for a pass", surface.name,
                              "merge it with a neighbour or use a smaller cutter")
         if settings.pattern == "contour":
+            begin("contour passes", 0.35)
             rings = contourparallel.contours(loops, F, field_.phi, offset, step, count, project, flat)
             runs = rings.runs
             stats.update(passes=rings.loops, links=rings.links, loops=rings.loops)
-            lap("contour passes", 0.5)
+            lap("contour passes")
         else:
             runs = [_fermat_run(V, F, field_, loops, offset, step, count, project, vertex_tree,
-                                settings, stats, lap)]
+                                settings, stats, lap, begin)]
 
+    begin("cutter locations", 0.8)
     pieces = [pathrefine.resample(run, settings.point_spacing) for run in runs]
     run_ids = np.repeat(np.arange(len(pieces)), [len(p) for p in pieces])
     contacts, contact_normals = project(np.vstack(pieces))
@@ -246,7 +255,7 @@ def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSetti
     link_heights = [links.traverse_height(part.vertices, axis, locations.tips[a.stop - 1],
                                           locations.tips[b.start], corridor)
                     for a, b in zip(ends[:-1], ends[1:])]
-    lap("cutter locations", 1.0)
+    lap("cutter locations")
 
     def gap_at(points):
         return gaps[vertex_tree.query(points)[1]]
@@ -270,10 +279,12 @@ def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSetti
                          stats["links"], link_heights, timings)
 
 
-def _fermat_run(V, F, field_, loops, offset, step, count, project, vertex_tree, settings, stats, lap):
+def _fermat_run(V, F, field_, loops, offset, step, count, project, vertex_tree, settings, stats, lap, begin):
     """One connected Fermat spiral through the loops, refined on the surface."""
+    begin("fermat spiral", 0.35)
     spiral = fermat.connect(loops, F, field_.phi, offset, step, count, step)
-    lap("fermat spiral", 0.5)
+    lap("fermat spiral")
+    begin("refine path", 0.45)
 
     def gap_at(points):
         return field_.gap[vertex_tree.query(points)[1]]
@@ -288,10 +299,11 @@ def _fermat_run(V, F, field_, loops, offset, step, count, project, vertex_tree, 
     # there (a quarter of the pairs to weigh); the path is resampled finer afterwards.
     points = pathrefine.resample(spiral.points, max(settings.point_spacing, step / 3.0))
     refined = pathrefine.refine(points, project, gap_at, samples, settings.refine_iterations,
-                                tuple(settings.refine_weights))
+                                tuple(settings.refine_weights),
+                                progress=lambda f: begin("refine path", 0.45 + 0.35 * f))
     stats.update(loops=spiral.loops, chains=spiral.chains, branches=spiral.branches, passes=spiral.loops,
                  refine_iterations=refined.iterations, widest=refined.widest, narrowest=refined.narrowest)
-    lap("refine path", 0.8)
+    lap("refine path")
     return refined.points
 
 

@@ -80,10 +80,10 @@ def _smooth(values: np.ndarray, adjacency: sp.csr_matrix, passes: int) -> np.nda
 
 def scallop_field(V: np.ndarray, F: np.ndarray, boundary: np.ndarray, normals: np.ndarray,
                   tensors: np.ndarray, radius: float, height: float, iterations: int = 3,
-                  margin: float = 0.95, smoothing: int = 2) -> ScallopField:
+                  margin: float = 0.95, smoothing: int = 2, progress=None) -> ScallopField:
     """The field on a refined patch mesh (V, F) whose boundary vertices are `boundary`, with
     per-vertex normals and shape-operator tensors (core.curvature). `margin` scales every gap
-    down a little (the authors' 0.95)."""
+    down a little (the authors' 0.95). `progress(fraction)` is called as rounds end."""
     n = len(V)
     boundary = np.unique(np.asarray(boundary, dtype=np.int64))
     if not len(boundary):
@@ -122,6 +122,8 @@ def scallop_field(V: np.ndarray, F: np.ndarray, boundary: np.ndarray, normals: n
         b = divergence @ X.T.ravel()
         phi = np.zeros(n)
         phi[interior] = poisson(b[interior])
+        if progress:
+            progress((round_ + 1) / (iterations + 1))
         if round_ == iterations:
             break
         across = _vertex_directions(V, F, G, phi, areas)

@@ -24,7 +24,7 @@ import numpy as np
 
 from .cells import random_surface_points
 from .kinematics import rotary_matrix, rotation_to_z
-from .mesh import TriMesh, barycentric_points, face_areas, face_normals
+from .mesh import TriMesh, barycentric_points, face_areas, face_normals, vertex_normals
 from .pathrefine import arc_lengths
 from .planner import Machine, block_time, program_time
 from .scallop import Residual, densify, residual_of_runs
@@ -218,6 +218,13 @@ def measure_path(path, surface: TriMesh, part: TriMesh | None = None, radius: fl
                        res, depth)
 
 
+def scallop_map(path, radius: float | None = None) -> Residual:
+    """The simulated residual at every vertex of the path's refined patch (to colour it)."""
+    V, F = path.surface.vertices, path.surface.faces
+    R = radius if radius is not None else _radius(path)
+    return residual_of_runs(V, vertex_normals(V, F), path.runs("centres"), R, path.scallop)
+
+
 def location_normals(path) -> np.ndarray:
     """Surface normal per cutter location: its contact's, or for a location inserted to keep a
     move clear, the one before it."""
@@ -273,6 +280,17 @@ class Comparison:
                                                                           self.surface.faces).sum()),
                 "axis": self.axis.tolist(), "target_mm": self.target,
                 "patterns": {p: m.row() for p, m in self.measurements.items()}}
+
+
+def compare_variants(zigzag_stepover: str = "scallop") -> dict:
+    """The variants `dscarver compare` measures: zigzag (holding the target, or `constant`, or
+    `both`), contour-parallel and the Fermat spiral, in that order."""
+    zigzag = {"pattern": "zigzag", "zigzag_stepover": "constant" if zigzag_stepover == "constant" else "scallop"}
+    variants = {"zigzag": zigzag}
+    if zigzag_stepover == "both":
+        variants["zigzag-constant"] = {"pattern": "zigzag", "zigzag_stepover": "constant"}
+    variants.update(contour={"pattern": "contour"}, fermat={"pattern": "fermat"})
+    return variants
 
 
 def compare_patterns(surface: TriMesh, axis, cutter, settings, part: TriMesh | None = None,

@@ -126,13 +126,15 @@ def _attraction(x, tree, anchors, radii, gaps):
 
 
 def refine(points: np.ndarray, project, gap_at, samples: np.ndarray, iterations: int = 40,
-           weights=(0.6, 0.2, 0.2), tolerance: float = 0.05, slack: float = 0.02) -> Refinement:
+           weights=(0.6, 0.2, 0.2), tolerance: float = 0.05, slack: float = 0.02,
+           progress=None) -> Refinement:
     """`project(points) -> (points, normals)` on the surface; `gap_at(points) -> gaps`;
     `samples`: candidate anchors on the surface (dense, about g/2 apart).
 
     Smoothing rounds the sharp corners of inner loops and can open the gap there faster than
     attraction closes it; so the iterate kept is the last whose widest empty circle is within
-    `slack` of the best seen (the unrefined path included): refinement never costs coverage."""
+    `slack` of the best seen (the unrefined path included): refinement never costs coverage.
+    `progress(fraction)` is called after every iteration."""
     x, n = project(points)
     g_samples = gap_at(samples)
     best = None
@@ -152,5 +154,7 @@ def refine(points: np.ndarray, project, gap_at, samples: np.ndarray, iterations:
         move -= np.einsum("ij,ij->i", move, n)[:, None] * n
         move[[0, -1]] = 0.0
         x, n = project(x + move)
+        if progress:
+            progress((done + 1) / max(iterations, 1))
     _, x, n, kept, widest, narrowest = best
     return Refinement(x, n, kept, float(widest), float(narrowest))
