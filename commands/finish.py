@@ -43,7 +43,7 @@ class FermatFinish:
 
 def finish_setups(setups) -> list:
     from dscarver_wb.app import cam
-    from dscarver_wb.app.carve import CarveOptions, _controller_factory
+    from dscarver_wb.app.carve import CarveOptions, controller_factory
 
     document = setups.Document
     cutter = setups.Proxy.result(setups).accessibility.cutter
@@ -51,7 +51,7 @@ def finish_setups(setups) -> list:
                            shank_diameter=cutter.shank_diameter)
     document.openTransaction("Fermat finish")
     try:
-        built = cam.carve_jobs(document, setups, _controller_factory(document, options), "xyzac-trt")
+        built = cam.carve_jobs(document, setups, controller_factory(document, options), "xyzac-trt")
     except Exception:
         document.abortTransaction()
         raise

@@ -70,9 +70,9 @@ def click_ok():
     return enabled
 
 
-def screenshot(name, show=None, width=1000, height=640):
+def screenshot(name, show=None, width=1000, height=640, direction=None):
     """The 3D view rendered off-screen (a window grab leaves GL content blank under Xvfb), with
-    only `show` visible when given."""
+    only `show` visible when given; isometric unless a view `direction` is given."""
     document = FreeCAD.ActiveDocument
     saved = {}
     if show is not None:
@@ -83,7 +83,10 @@ def screenshot(name, show=None, width=1000, height=640):
                 obj.ViewObject.Visibility = obj.Name in keep
     FreeCADGui.Selection.clearSelection()
     view = FreeCADGui.activeDocument().activeView()
-    view.viewIsometric()
+    if direction is None:
+        view.viewIsometric()
+    else:
+        view.setViewDirection(tuple(float(v) for v in direction))
     view.fitAll()
     pump(0.3)
     path = os.path.join(PICTURES, name)
@@ -204,10 +207,16 @@ def step_setups(out):
     out["state"] = list(decomposition.State)
     out["counts"] = [decomposition.SetupCount, decomposition.PatchCount]
     out["view_proxy"] = type(decomposition.ViewObject.Proxy).__name__
-    out["by_patch_png"] = screenshot("setups-view.png")
+    # Looking obliquely at the first setup's table, so the tables show as planes, not edges.
+    import numpy as np
+
+    up = np.array(decomposition.SetupUp[0])
+    side = np.cross(up, [0.0, 0.0, 1.0]) if abs(up[2]) < 0.9 else np.cross(up, [1.0, 0.0, 0.0])
+    direction = -(up + 1.2 * side / np.linalg.norm(side))
+    out["by_patch_png"] = screenshot("setups-view.png", direction=direction)
     decomposition.ViewObject.ColorBy = "Setup"
     pump(0.2)
-    out["by_setup_png"] = screenshot("setups-by-setup.png")
+    out["by_setup_png"] = screenshot("setups-by-setup.png", direction=direction)
     decomposition.ViewObject.ColorBy = "Patch"
     select(decomposition)
     out["active_with_setups"] = {name: active(name) for name in COMMANDS}
@@ -313,6 +322,37 @@ def step_surface_finish(out):
     pump(0.3)
     out["scallop_png"] = screenshot("finish-relief-scallop.png", show=[op])
     op.ViewObject.ShowScallop = False
+
+
+def step_faces_finish(out):
+    """Picked faces of a Part shape: the top of a block and its Job, in the relief's document."""
+    import numpy as np
+    import Part
+
+    from dscarver_wb.app import cam
+
+    document = context["relief"].Document
+    block = document.addObject("Part::Feature", "Block")
+    block.Shape = Part.makeBox(20.0, 14.0, 6.0, FreeCAD.Vector(60.0, 0.0, 0.0))
+    document.recompute()
+    top = next(f"Face{k + 1}" for k, face in enumerate(block.Shape.Faces) if face.normalAt(0, 0).z > 0.99)
+    points = np.array([[v.X, v.Y, v.Z] for v in block.Shape.Vertexes])
+    controller = cam.ball_end_controller(document, 4.0, 8.0, 4.0, name="TC block")
+    job = cam.create_job(document, "BlockJob", points, controller)
+    document.recompute()
+    select((block, top), job)
+    out["active"] = active("DSCarver_FermatFinish")
+    FreeCADGui.runCommand("DSCarver_FermatFinish")
+    pump(0.3)
+    op = job.Operations.Group[-1]
+    panel, page = op_panel_page(op)
+    page.fields.widgets["ScallopHeight"].setProperty("rawValue", 0.1)
+    pump(0.1)
+    out["ok_enabled"] = click_ok()
+    out.update({"surface": [op.Surface[0].Name, list(op.Surface[1])], "state": list(op.State),
+                "runs": op.CuttingRuns, "label": op.Label})
+    zs = [c.Parameters["Z"] for c in op.Path.Commands if c.Name == "G1" and "X" in c.Parameters]
+    out["cut_z_range"] = [min(zs), max(zs)]
 
 
 def step_simulator(out):
@@ -468,7 +508,7 @@ def distinct_colours(path):
 
 
 STEPS = [step_workbench, step_inspect, step_accessibility, step_setups, step_finish_setups, step_op_panel,
-         step_surface_finish, step_simulator, step_post, step_error_state, step_carve, step_compare,
+         step_surface_finish, step_faces_finish, step_simulator, step_post, step_error_state, step_carve, step_compare,
          step_cli_document]
 
 

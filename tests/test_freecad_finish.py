@@ -318,14 +318,14 @@ class TestChainInAUsersDocument(unittest.TestCase):
         FreeCAD.closeDocument(self.document.Name)
 
     def test_carve_part_reuses_its_jobs_and_a_second_decomposition_names_its_own(self):
-        from dscarver_wb.app.carve import _controller_factory, carve_part
+        from dscarver_wb.app.carve import controller_factory, carve_part
 
         first = carve_part(self.document, self.part, options())
         ops = [op for _, _, job_ops in first.jobs for op in job_ops]
         self.assertEqual(len(ops), first.setups.PatchCount)
         self.assertTrue(all(job.Name.startswith("Job") for _, job, _ in first.jobs))  # FreeCAD's CAM commands find them
         # The same decomposition again: its Jobs are found, every patch already has its operation.
-        again = cam.carve_jobs(self.document, first.setups, _controller_factory(self.document, options()),
+        again = cam.carve_jobs(self.document, first.setups, controller_factory(self.document, options()),
                                "xyzac-trt")
         self.assertEqual([job.Name for _, job, _ in again], [job.Name for _, job, _ in first.jobs])
         self.assertEqual([ops for _, _, ops in again], [[] for _ in again])

@@ -159,6 +159,15 @@ def test_surface_in_the_users_job_and_freecads_simulator_and_post(gui):
     assert "Fermat finish relief" in post["head"]
 
 
+def test_picked_faces_of_a_part_shape_are_finished_in_their_job(gui):
+    out = step(gui, "faces_finish")
+    assert out["active"] and out["ok_enabled"] and out["state"] == ["Up-to-date"]
+    assert out["surface"][0] == "Block" and len(out["surface"][1]) == 1 and out["surface"][1][0].startswith("Face")
+    assert out["runs"] == 1
+    low, high = out["cut_z_range"]           # the ball's tip on the block's top, in the document's frame
+    assert abs(low - 6.0) < 1e-3 and abs(high - 6.0) < 1e-3
+
+
 def test_errors_go_to_the_object_and_the_report_view(gui):
     out = step(gui, "error_state")
     assert "Invalid" in out["state"]

@@ -119,15 +119,19 @@ def create_job(document, name: str, model_points: np.ndarray, controller):
         PathToolController.Create = make_default
     job.Label = name
     if FreeCAD.GuiUp and job.ViewObject is not None:
-        # What FreeCAD's own Job command adds in the GUI: the Job's tree and edit behaviour.
-        job.ViewObject.Proxy = job_gui().ViewProvider(job.ViewObject)
-        job.ViewObject.addExtension("Gui::ViewProviderGroupExtensionPython")
-        job.ViewObject.Proxy.deleteOnReject = False
+        attach_job_view(job)
     if controller.Name not in [tc.Name for tc in job.Tools.Group]:
         job.Proxy.addToolController(controller)
     if stand_in.ViewObject is not None:
         stand_in.ViewObject.Visibility = False
     return job
+
+
+def attach_job_view(job) -> None:
+    """What FreeCAD's own Job command adds in the GUI: the Job's tree and edit behaviour."""
+    job.ViewObject.Proxy = job_gui().ViewProvider(job.ViewObject)
+    job.ViewObject.addExtension("Gui::ViewProviderGroupExtensionPython")
+    job.ViewObject.Proxy.deleteOnReject = False
 
 
 def carve_jobs(document, setups_obj, controller_factory, kinematics: str, **op_values) -> list:

@@ -68,7 +68,8 @@ class CarveOptions:
         return self.shank_diameter or self.cutter_diameter
 
 
-def _controller_factory(document, options: CarveOptions):
+def controller_factory(document, options: CarveOptions):
+    """plan name -> a new ball-end tool controller of the options' cutter, feed and spindle."""
     def make(plan_name: str):
         return cam.ball_end_controller(document, options.cutter_diameter, options.flutes, options.shank,
                                        feed=options.feed, spindle=options.spindle,
@@ -131,7 +132,7 @@ def carve_part(document, part, options: CarveOptions, listener=None, model: str 
         recompute(document, [analysis, decomposition], listener)
         timings["accessibility_s"] = sum(analysis.Proxy.result(analysis).timings.values())
         timings["setups_s"] = time.perf_counter() - started - timings["accessibility_s"]
-        jobs = cam.carve_jobs(document, decomposition, _controller_factory(document, options),
+        jobs = cam.carve_jobs(document, decomposition, controller_factory(document, options),
                               options.kinematics, **options.op_values())
         started = time.perf_counter()
         recompute(document, [op for _, _, ops in jobs for op in ops], listener)
@@ -164,7 +165,7 @@ def finish_document(mesh, axis, options: CarveOptions, listener=None, name: str 
         surface = mesh_to_feature(document, mesh, "Surface")
         rotation, translation = setup_frame(axis, mesh.vertices)
         plan = cam.JobPlan("Setup1", 0, [0], rotation, translation)
-        controller = _controller_factory(document, options)(plan.name)
+        controller = controller_factory(document, options)(plan.name)
         job = cam.create_job(document, plan.name, mesh.vertices @ rotation.T + translation, controller)
         op = fermat_finish.create(job, controller, surface=surface, axis=axis, name="Setup1Surface",
                                   Kinematics="3-Axis", **options.op_values())

@@ -144,42 +144,49 @@ class ObjectFermatFinish(PathOp.ObjectOp):
                              "pick a ball-end tool controller of the Job")
         return cutter_from_tool_controller(obj.ToolController)
 
+    def surface_axis(self, obj) -> np.ndarray:
+        """The Surface's unit tool axis; checks what plan() needs of the links and the axis without
+        building anything (the task panel asks as the user types)."""
+        if obj.Surface is None:
+            setups = obj.Setups
+            if setups is None or not hasattr(getattr(setups, "Proxy", None), "result"):
+                raise InputError("neither a Setups object nor a Surface is linked", obj.Label,
+                                 "link a DSCarver Setups object and choose its Patch, or a Surface")
+            if "Invalid" in setups.State:
+                raise InputError(f"the linked setups failed: {setups.getStatusString()}", obj.Label,
+                                 "fix the setup decomposition first")
+            if not 1 <= obj.Patch <= setups.PatchCount:
+                raise InputError(f"there is no patch {obj.Patch}", obj.Label,
+                                 f"choose a patch from 1 to {setups.PatchCount}")
+            return None
+        axis = np.array([obj.SurfaceAxis.x, obj.SurfaceAxis.y, obj.SurfaceAxis.z], dtype=float)
+        if not np.linalg.norm(axis) > 0:
+            raise InputError("SurfaceAxis has no length", obj.Label, "give the tool axis, e.g. (0, 0, 1)")
+        axis /= np.linalg.norm(axis)
+        # The Job's frame: the table (A, C) turns the axis to +Z; 3-axis cannot turn it.
+        if obj.SurfaceFrame == "Job" and obj.Kinematics != "XYZAC-TRT" and ac_angles(axis)[0] > 1e-6:
+            raise InputError(f"a 3-axis program in the Job's frame cuts along +Z, not along SurfaceAxis "
+                             f"({axis[0]:.3f}, {axis[1]:.3f}, {axis[2]:.3f})", obj.Label,
+                             "set SurfaceAxis to (0, 0, 1), Kinematics to XYZAC-TRT, or SurfaceFrame to Fixture")
+        return axis
+
     def plan(self, obj):
-        """(surface, part, axis, fixture rotation, translation, A, C, label) of what to finish,
-        model coordinates."""
+        """(surface, part, axis, fixture rotation, translation, A, C, kinematics) of what to
+        finish, model coordinates."""
         kinematics = obj.Kinematics.lower()
+        axis = self.surface_axis(obj)
         if obj.Surface is not None:
             surface = surface_mesh(obj.Surface)
-            axis = np.array([obj.SurfaceAxis.x, obj.SurfaceAxis.y, obj.SurfaceAxis.z], dtype=float)
-            if not np.linalg.norm(axis) > 0:
-                raise InputError("SurfaceAxis has no length", obj.Label, "give the tool axis, e.g. (0, 0, 1)")
-            axis /= np.linalg.norm(axis)
             if obj.SurfaceFrame == "Fixture":
                 rotation, translation = setup_frame(axis, surface.vertices)
                 return surface, surface, axis, rotation, translation, 0.0, 0.0, kinematics
-            # The Job's frame: the table (A, C) turns the axis to +Z; 3-axis cannot turn it.
             a, c = ac_angles(axis)
-            if kinematics != "xyzac-trt" and a > 1e-6:
-                raise InputError(f"a 3-axis program in the Job's frame cuts along +Z, not along SurfaceAxis "
-                                 f"({axis[0]:.3f}, {axis[1]:.3f}, {axis[2]:.3f})", obj.Label,
-                                 "set SurfaceAxis to (0, 0, 1), Kinematics to XYZAC-TRT, or SurfaceFrame to Fixture")
             return surface, surface, axis, np.eye(3), np.zeros(3), a, c, "xyzac-trt" if a > 1e-6 else "job"
-        setups = obj.Setups
-        if setups is None or not hasattr(getattr(setups, "Proxy", None), "result"):
-            raise InputError("neither a Setups object nor a Surface is linked", obj.Label,
-                             "link a DSCarver Setups object and choose its Patch, or a Surface")
-        if "Invalid" in setups.State:
-            raise InputError(f"the linked setups failed: {setups.getStatusString()}", obj.Label,
-                             "fix the setup decomposition first")
-        decomposition = setups.Proxy.result(setups)
-        index = obj.Patch - 1
-        if not 0 <= index < len(decomposition.patches):
-            raise InputError(f"there is no patch {obj.Patch}", obj.Label,
-                             f"choose a patch from 1 to {len(decomposition.patches)}")
-        patch = decomposition.patches[index]
+        decomposition = obj.Setups.Proxy.result(obj.Setups)
+        patch = decomposition.patches[obj.Patch - 1]
         setup = decomposition.setups[patch.setup]
         acc = decomposition.accessibility
-        return (patch_surface(decomposition, index), acc.mesh, patch.axis, setup.rotation,
+        return (patch_surface(decomposition, obj.Patch - 1), acc.mesh, patch.axis, setup.rotation,
                 setup.translation, patch.a_deg, patch.c_deg, kinematics)
 
     # --- execution

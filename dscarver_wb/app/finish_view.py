@@ -11,7 +11,6 @@ from pivy import coin
 from PySide import QtCore
 
 from ..colours import residual_colours
-from ..core.errors import InputError
 from ..core.measurement import scallop_map
 from ..core.scallop import check_scallop
 from ..environment import resource
@@ -38,8 +37,7 @@ class FinishPage(PathOpGui.TaskPanelPage):
         self.messages = MessageArea(self.form)
         self.buttons = None
         surface = obj.Surface is not None
-        for name in ("Patch",):
-            self.form.findChild(QtCore.QObject, name).setEnabled(not surface)
+        self.form.findChild(QtCore.QObject, "Patch").setEnabled(not surface)
         for name in self.AXIS + ("SurfaceFrame",):
             self.form.findChild(QtCore.QObject, name).setEnabled(surface)
 
@@ -82,31 +80,18 @@ class FinishPage(PathOpGui.TaskPanelPage):
         self.validate()
 
     def check(self, obj):
+        """The errors the op's recompute would stop at first, without computing anything."""
         proxy = obj.Proxy
+        proxy.surface_axis(obj)
         proxy.settings(obj)
-        cutter = proxy.cutter(obj)
-        check_scallop(obj.ScallopHeight.Value, cutter.ball_radius)
-        if obj.Surface is None:
-            setups = obj.Setups
-            count = getattr(setups, "PatchCount", 0) if setups is not None else 0
-            if setups is None:
-                raise InputError("neither a Setups object nor a Surface is linked", obj.Label,
-                                 "link a DSCarver Setups object and choose its Patch")
-            if count and not 1 <= obj.Patch <= count:
-                raise InputError(f"there is no patch {obj.Patch}", obj.Label, f"choose a patch from 1 to {count}")
-        elif not obj.SurfaceAxis.Length > 0:
-            raise InputError("SurfaceAxis has no length", obj.Label, "give the tool axis, e.g. (0, 0, 1)")
+        check_scallop(obj.ScallopHeight.Value, proxy.cutter(obj).ball_radius)
 
     def validate(self, *_):
         ok = self.messages.show(problem_of(lambda: self.check(self.obj)))
         if self.buttons is not None:
-            for which in (self.buttons.Ok, self.buttons.Apply):
-                button = self.buttons.button(which)
-                if button is not None and not ok:
-                    button.setEnabled(False)
-            ok_button = self.buttons.button(self.buttons.Ok)
-            if ok_button is not None and ok:
-                ok_button.setEnabled(True)
+            self.buttons.button(self.buttons.Ok).setEnabled(ok)
+            if not ok:   # when fine, FreeCAD's panel enables Apply as the op changes
+                self.buttons.button(self.buttons.Apply).setEnabled(False)
         return ok
 
     def show_results(self, obj):

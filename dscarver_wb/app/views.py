@@ -40,11 +40,9 @@ def _finish(obj):
 
 
 def _job(obj):
-    from .pathcompat import job_gui
+    from .cam import attach_job_view
 
-    obj.ViewObject.Proxy = job_gui().ViewProvider(obj.ViewObject)
-    obj.ViewObject.addExtension("Gui::ViewProviderGroupExtensionPython")
-    obj.ViewObject.Proxy.deleteOnReject = False
+    attach_job_view(obj)
 
 
 def _tool_controller(obj):
