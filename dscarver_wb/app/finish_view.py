@@ -79,6 +79,9 @@ class FinishPage(PathOpGui.TaskPanelPage):
         self.buttons = box
         self.validate()
 
+    def cleanupPage(self, obj):
+        self.buttons = None   # not past the dialog (see panels.CheckedPanel.close)
+
     def check(self, obj):
         """The errors the op's recompute would stop at first, without computing anything."""
         proxy = obj.Proxy

@@ -194,6 +194,16 @@ class CheckedPanel:
         self.messages.ok = box.button(QtGui.QDialogButtonBox.Ok)
         self.validate()
 
+    def close(self) -> None:
+        """Close the dialog and let go of its buttons: a Python reference outliving the C++
+        widget can be handed back by PySide for a new widget at the same address (FreeCAD's
+        simulator then found a deleted button box for its combo box)."""
+        global current
+        self.messages.ok = None
+        if current is self:
+            current = None
+        FreeCADGui.Control.closeDialog()
+
 
 class ObjectPanel(CheckedPanel):
     """A task panel editing one DSCarver object: OK writes the values, closes and recomputes with
@@ -239,7 +249,7 @@ class ObjectPanel(CheckedPanel):
         return True
 
     def _close(self):
-        FreeCADGui.Control.closeDialog()
+        self.close()
         if FreeCADGui.ActiveDocument is not None:
             FreeCADGui.ActiveDocument.resetEdit()
 
@@ -311,7 +321,7 @@ class FormPanel(CheckedPanel):
         return problem_of(self.check)
 
     def reject(self):
-        FreeCADGui.Control.closeDialog()
+        self.close()
         return True
 
 
@@ -361,7 +371,7 @@ class CarvePanel(FormPanel):
     def accept(self):
         if not self.validate():
             return False
-        FreeCADGui.Control.closeDialog()
+        self.close()
         self.carving = carve_in_gui(self.part, self.options())
         return True
 
@@ -486,7 +496,7 @@ class ComparePanel(FormPanel):
         widget.resizeColumnsToContents()
 
     def accept(self):
-        FreeCADGui.Control.closeDialog()
+        self.close()
         return True
 
 
