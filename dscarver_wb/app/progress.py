@@ -1,7 +1,8 @@
 """Where long recomputes report their stages: a callback the command line or the GUI installs.
 
 Document objects call `report(stage, fraction)`; by default nothing is shown. The command line
-prints a line per stage; the GUI (later) drives FreeCAD's progress indicator.
+prints a line per stage; the GUI's commands and panels drive FreeCAD's progress indicator
+(guiprogress).
 """
 
 from __future__ import annotations
