@@ -37,7 +37,7 @@ FreeCADGui.addWorkbench(DSCarverWorkbench())
 def _watch_documents():
     # Documents the command line made open with DSCarver's views, workbench active or not.
     try:
-        from dscarver_wb.app.views import watch
+        from dscarver_wb.gui.views import watch
     except ImportError:       # set-up not run: Init.py has said so
         return
     watch()

@@ -12,10 +12,10 @@ With --png, writes one picture per mesh (part by reach, Gaussian-sphere map).
 import time
 from pathlib import Path
 
-from dscarver_wb.core.accessibility import AccessibilitySettings, analyse
-from dscarver_wb.core.cutter import Cutter
-
 import common  # bench/common.py, beside this script
+
+from dscarver_wb.core.access.accessibility import AccessibilitySettings, analyse
+from dscarver_wb.core.access.cutter import Cutter
 
 PAPER_T_A = {"bunny": 18.3, "kitten": 24.2, "maxplanck": 27.1, "fertility": 48.9, "squirrel": 17.5,
              "rabbit": 14.2}

@@ -4,8 +4,8 @@ meshes scaled to the paper's size (longest side 60 mm), read in place."""
 import argparse
 from pathlib import Path
 
-from dscarver_wb.core import meshio
-from dscarver_wb.core.mesh import scaled_to
+from dscarver_wb.core.geometry import meshio
+from dscarver_wb.core.geometry.mesh import scaled_to
 
 MESH_DIR = Path(__file__).resolve().parents[2] / "shared" / "meshes"
 SIZE_MM = 60.0

@@ -23,16 +23,15 @@ samples). Paper (NX patterns vs its spirals, CNC 6040, real time in seconds):
 import time
 from pathlib import Path
 
+import common  # bench/common.py, beside this script
 import numpy as np
 
 from dscarver_wb import pictures
-from dscarver_wb.core.accessibility import AccessibilitySettings, analyse
-from dscarver_wb.core.cutter import Cutter
-from dscarver_wb.core.decomposition import decompose
-from dscarver_wb.core.finishing import FinishSettings, patch_surface
-from dscarver_wb.core.measurement import compare_patterns
-
-import common  # bench/common.py, beside this script
+from dscarver_wb.core.access.accessibility import AccessibilitySettings, analyse
+from dscarver_wb.core.access.cutter import Cutter
+from dscarver_wb.core.finish.finishing import FinishSettings, patch_surface
+from dscarver_wb.core.setups.decomposition import decompose
+from dscarver_wb.core.verify.measurement import compare_patterns
 
 ORDER = ("zigzag", "zigzag-constant", "contour", "fermat")
 LETTER = {"zigzag": "Z", "zigzag-constant": "K", "contour": "C", "fermat": "F"}

@@ -12,11 +12,11 @@ target is half its time on this machine. With --png, one picture per mesh (patch
 import time
 from pathlib import Path
 
-from dscarver_wb.core.accessibility import AccessibilitySettings, analyse
-from dscarver_wb.core.cutter import Cutter
-from dscarver_wb.core.decomposition import DecompositionSettings, decompose
-
 import common  # bench/common.py, beside this script
+
+from dscarver_wb.core.access.accessibility import AccessibilitySettings, analyse
+from dscarver_wb.core.access.cutter import Cutter
+from dscarver_wb.core.setups.decomposition import DecompositionSettings, decompose
 
 # model: (#A, #P, t_A, t_P) from the paper's Table 1
 PAPER = {"rabbit": (2, 4, 14.2, 17.5), "squirrel": (2, 5, 17.5, 21.0), "bunny": (2, 5, 18.3, 21.1),

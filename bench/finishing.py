@@ -16,18 +16,17 @@ histogram in units of the target. Machining time at 500 mm/min is path length / 
 import time
 from pathlib import Path
 
+import common  # bench/common.py, beside this script
 import numpy as np
 
 from dscarver_wb import pictures
-from dscarver_wb.core import scallop
-from dscarver_wb.core.accessibility import AccessibilitySettings, analyse
-from dscarver_wb.core.cells import random_surface_points
-from dscarver_wb.core.cutter import Cutter
-from dscarver_wb.core.decomposition import decompose
-from dscarver_wb.core.finishing import FinishSettings, finish_patch, patch_surface
-from dscarver_wb.core.mesh import barycentric_points, face_normals, surface_area
-
-import common  # bench/common.py, beside this script
+from dscarver_wb.core.access.accessibility import AccessibilitySettings, analyse
+from dscarver_wb.core.access.cells import random_surface_points
+from dscarver_wb.core.access.cutter import Cutter
+from dscarver_wb.core.finish import scallop
+from dscarver_wb.core.finish.finishing import FinishSettings, finish_patch, patch_surface
+from dscarver_wb.core.geometry.mesh import barycentric_points, face_normals, surface_area
+from dscarver_wb.core.setups.decomposition import decompose
 
 PAPER_PER_PATCH = {"rabbit": 5.6, "squirrel": 5.7, "bunny": 4.3, "kitten": 6.2, "maxplanck": 6.0}
 STAGES = ("refine", "scallop field", "fermat spiral", "refine path", "cutter locations")

@@ -4,10 +4,10 @@ import sys
 import time
 from pathlib import Path
 
-from dscarver_wb.core import meshio, validation
-from dscarver_wb.core.cells import voronoi_cells
-from dscarver_wb.core.curvature import principal_curvatures
-from dscarver_wb.core.mesh import scaled_to
+from dscarver_wb.core.access.cells import voronoi_cells
+from dscarver_wb.core.geometry import meshio, validation
+from dscarver_wb.core.geometry.curvature import principal_curvatures
+from dscarver_wb.core.geometry.mesh import scaled_to
 
 MESHES = Path(sys.argv[1] if len(sys.argv) > 1 else Path(__file__).resolve().parents[2] / "shared" / "meshes")
 CELLS = 2000

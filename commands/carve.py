@@ -20,6 +20,6 @@ class Carve:
         return FreeCAD.ActiveDocument is not None and selected_part() is not None
 
     def Activated(self):
-        from dscarver_wb.app.panels import CarvePanel, show
+        from dscarver_wb.gui.panels import CarvePanel, show
 
         show(CarvePanel(selected_part()))

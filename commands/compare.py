@@ -21,7 +21,7 @@ class ComparePatterns:
         return FreeCAD.ActiveDocument is not None and selected_setups()[0] is not None
 
     def Activated(self):
-        from dscarver_wb.app.panels import ComparePanel, show
+        from dscarver_wb.gui.panels import ComparePanel, show
 
         setups, patch = selected_setups()
         chosen = FreeCADGui.Selection.getSelection()[0]

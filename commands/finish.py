@@ -29,7 +29,7 @@ class FermatFinish:
         return selected_surface()[0] is not None
 
     def Activated(self):
-        from dscarver_wb.app import guiprogress
+        from dscarver_wb.gui import progress as guiprogress
 
         setups, _ = selected_setups()
         if setups is not None:

@@ -21,7 +21,7 @@ class InspectPart:
         from dscarver_wb.app.partmesh import mesh_from_object
         from dscarver_wb.cli import format_report, inspect_facts
         from dscarver_wb.core.errors import DSCarverError
-        from dscarver_wb.core.validation import validate
+        from dscarver_wb.core.geometry.validation import validate
 
         obj = selected_part()
         try:

@@ -35,13 +35,14 @@ import sys
 
 import numpy as np
 
-from .core import meshio, sample_models, validation
-from .core.curvature import principal_curvatures
 from .core.errors import DSCarverError, InputError
-from .core.finishing import PATTERNS
-from .core.planner import Machine
-from .core.mesh import edge_lengths, scaled_to
-from .core.topology import boundary_loops
+from .core.finish.finishing import PATTERNS
+from .core.geometry import meshio, validation
+from .core.geometry.curvature import principal_curvatures
+from .core.geometry.mesh import edge_lengths, scaled_to
+from .core.geometry.topology import boundary_loops
+from .core.samples import models as sample_models
+from .core.verify.planner import Machine
 
 
 def load_input(path: str, object_name: str | None = None):
@@ -433,8 +434,8 @@ def cmd_compare(args) -> int:
 
     from . import pictures
     from .app import setups
-    from .core.finishing import FinishSettings, patch_surface
-    from .core.measurement import compare_patterns, compare_variants
+    from .core.finish.finishing import FinishSettings, patch_surface
+    from .core.verify.measurement import compare_patterns, compare_variants
 
     machine = Machine(feed=args.feed, rapid=args.rapid, acceleration=args.acceleration,
                       junction_deviation=args.junction_deviation)
@@ -468,8 +469,8 @@ def cmd_compare(args) -> int:
 
 
 def cmd_measure(args) -> int:
-    from .core import gcode
-    from .core.measurement import check_carve
+    from .core.verify import gcode
+    from .core.verify.measurement import check_carve
 
     try:
         with open(args.sheet) as handle:

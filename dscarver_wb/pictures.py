@@ -18,8 +18,8 @@ from matplotlib.colors import ListedColormap, Normalize  # noqa: E402
 from matplotlib.patches import Circle  # noqa: E402
 from matplotlib.tri import Triangulation  # noqa: E402
 
-from .colours import RESIDUAL_MAP, count_colours, count_range  # noqa: E402
-from .core.mesh import face_normals  # noqa: E402
+from .colours import RESIDUAL_MAP, count_colours, count_range
+from .core.geometry.mesh import face_normals
 
 LIGHT = np.array([-0.3, 0.5, 0.8]) / np.linalg.norm([-0.3, 0.5, 0.8])  # from upper left, front
 
@@ -151,7 +151,7 @@ def setups_figure(result, path: str, dpi: int = 110) -> str:
 
 def draw_runs(ax, runs, axis, title: str) -> None:
     """Cutting runs seen along the tool axis; retractions dotted, the entry a green dot."""
-    from .core.kinematics import rotation_to_z
+    from .core.setups.kinematics import rotation_to_z
 
     turn = rotation_to_z(axis)
     flat = [np.asarray(r) @ turn.T for r in runs]
@@ -169,7 +169,7 @@ def draw_runs(ax, runs, axis, title: str) -> None:
 def draw_residual(ax, residual, axis, target: float, pixels: int = 500):
     """The simulated residual seen along the tool axis: per pixel the largest height among the
     samples falling in it, 0 to 2 x target (white: no sample)."""
-    from .core.kinematics import rotation_to_z
+    from .core.setups.kinematics import rotation_to_z
 
     flat = residual.points @ rotation_to_z(axis).T
     lo, hi = flat[:, :2].min(axis=0), flat[:, :2].max(axis=0)

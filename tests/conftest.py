@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from dscarver_wb.core import meshio
-from dscarver_wb.core.mesh import scaled_to
+from dscarver_wb.core.geometry import meshio
+from dscarver_wb.core.geometry.mesh import scaled_to
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_MESHES = Path(os.environ.get("DSCARVER_SHARED_MESHES", REPO.parent / "shared" / "meshes"))

@@ -98,7 +98,7 @@ def screenshot(name, show=None, width=1000, height=640, direction=None):
 
 def run_creating(command, selected, prefix):
     """Run a command that adds an object and opens its task panel: (the object, the panel)."""
-    from dscarver_wb.app import panels
+    from dscarver_wb.gui import panels
 
     select(selected)
     FreeCADGui.runCommand(command)
@@ -116,7 +116,7 @@ def step_workbench(out):
            "menus": [a.text().replace("&", "") for a in main_window().menuBar().actions()],
            "toolbars": [t.windowTitle() for t in main_window().findChildren(QtGui.QToolBar) if t.isVisible()]})
     from dscarver_wb.app.partmesh import mesh_to_feature
-    from dscarver_wb.core.sample_models import blob
+    from dscarver_wb.core.samples.models import blob
 
     document = FreeCAD.newDocument("Probe")
     context["part"] = mesh_to_feature(document, blob(4), "Blob")
@@ -140,7 +140,7 @@ def step_inspect(out):
 def step_accessibility(out):
     analysis, panel = run_creating("DSCarver_Accessibility", context["part"], "Accessibility")
     context["analysis"] = analysis
-    from dscarver_wb.app import panels
+    from dscarver_wb.gui import panels
     out.update({"panel": type(panel).__name__, "dialog_open": FreeCADGui.Control.activeDialog(),
            "part_hidden": not context["part"].ViewObject.Visibility})
     ball = panel.fields.widgets["BallDiameter"]
@@ -287,8 +287,8 @@ def step_surface_finish(out):
     coordinates with a ball-end tool controller; select both, Fermat finish, OK in its panel."""
     from dscarver_wb.app import cam
     from dscarver_wb.app.partmesh import mesh_to_feature
-    from dscarver_wb.core.mesh import TriMesh
-    from dscarver_wb.core.sample_models import relief
+    from dscarver_wb.core.geometry.mesh import TriMesh
+    from dscarver_wb.core.samples.models import relief
 
     document = FreeCAD.newDocument("Relief")
     big = relief(61)
@@ -413,12 +413,12 @@ def step_error_state(out):
 
 
 def step_carve(out):
-    from dscarver_wb.app import panels
+    from dscarver_wb.gui import panels
 
     FreeCAD.setActiveDocument("Probe")
     FreeCADGui.setActiveDocument("Probe")
     from dscarver_wb.app.partmesh import mesh_to_feature
-    from dscarver_wb.core.sample_models import blob
+    from dscarver_wb.core.samples.models import blob
 
     document = FreeCAD.ActiveDocument
     part = mesh_to_feature(document, blob(3), "SmallBlob")
@@ -449,7 +449,7 @@ def step_carve(out):
 
 
 def step_compare(out):
-    from dscarver_wb.app import panels
+    from dscarver_wb.gui import panels
 
     decomposition = context["setups"]
     FreeCAD.setActiveDocument(decomposition.Document.Name)

@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from dscarver_wb.core import sample_models
-from dscarver_wb.core.accessibility import REASONS, Accessibility, AccessibilitySettings, analyse
-from dscarver_wb.core.cells import voronoi_cells
-from dscarver_wb.core.cutter import Cutter
+from dscarver_wb.core.access.accessibility import REASONS, Accessibility, AccessibilitySettings, analyse
+from dscarver_wb.core.access.cells import voronoi_cells
+from dscarver_wb.core.access.cutter import Cutter
 from dscarver_wb.core.errors import InputError, MeshError
-from dscarver_wb.core.mesh import TriMesh
+from dscarver_wb.core.geometry.mesh import TriMesh
+from dscarver_wb.core.samples import models as sample_models
 
 from .conftest import shared_mesh
 

@@ -5,11 +5,11 @@ import pytest
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from dscarver_wb.core import topology
-from dscarver_wb.core.cells import blue_noise_samples, voronoi_cells
+from dscarver_wb.core.access.cells import blue_noise_samples, voronoi_cells
 from dscarver_wb.core.errors import InputError
-from dscarver_wb.core.mesh import face_areas, surface_area
-from dscarver_wb.core.sample_models import blob, relief
+from dscarver_wb.core.geometry import topology
+from dscarver_wb.core.geometry.mesh import face_areas, surface_area
+from dscarver_wb.core.samples.models import blob, relief
 
 from .conftest import shared_mesh
 

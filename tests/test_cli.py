@@ -7,7 +7,8 @@ import sys
 import numpy as np
 import pytest
 
-from dscarver_wb.core import gcode, meshio
+from dscarver_wb.core.geometry import meshio
+from dscarver_wb.core.verify import gcode
 
 from .conftest import SHARED_MESHES, shared_mesh
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from dscarver_wb.core.curvature import principal_curvatures
-from dscarver_wb.core.sample_models import cylinder, icosphere, torus
+from dscarver_wb.core.geometry.curvature import principal_curvatures
+from dscarver_wb.core.samples.models import cylinder, icosphere, torus
 
 
 def test_sphere_is_convex_with_curvature_one_over_radius():

@@ -7,16 +7,16 @@ import pytest
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-from dscarver_wb.core import sample_models
-from dscarver_wb.core.accessibility import AccessibilitySettings, analyse
-from dscarver_wb.core.cutter import Cutter
-from dscarver_wb.core.decomposition import Decomposition, DecompositionSettings, decompose
+from dscarver_wb.core.access.accessibility import AccessibilitySettings, analyse
+from dscarver_wb.core.access.cutter import Cutter
 from dscarver_wb.core.errors import InputError
-from dscarver_wb.core.graphcut import alpha_expansion, potts_energy
-from dscarver_wb.core.kinematics import ac_angles, axis_from_ac, rotation_to_z, setup_frame
-from dscarver_wb.core.mesh import face_centroids, face_normals
-from dscarver_wb.core.setcover import greedy_cover, minimum_covers
-from dscarver_wb.core.spatial import RayScene
+from dscarver_wb.core.geometry.mesh import face_centroids, face_normals
+from dscarver_wb.core.geometry.spatial import RayScene
+from dscarver_wb.core.samples import models as sample_models
+from dscarver_wb.core.setups.decomposition import Decomposition, DecompositionSettings, decompose
+from dscarver_wb.core.setups.graphcut import alpha_expansion, potts_energy
+from dscarver_wb.core.setups.kinematics import ac_angles, axis_from_ac, rotation_to_z, setup_frame
+from dscarver_wb.core.setups.setcover import greedy_cover, minimum_covers
 
 from .conftest import shared_mesh
 

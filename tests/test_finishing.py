@@ -5,17 +5,17 @@ branches, and no location or move gouging the part."""
 import numpy as np
 import pytest
 
-from dscarver_wb.core import scallop
-from dscarver_wb.core.accessibility import AccessibilitySettings, analyse
-from dscarver_wb.core.cells import random_surface_points
-from dscarver_wb.core.cutter import Cutter
-from dscarver_wb.core.decomposition import decompose
-from dscarver_wb.core.cutterlocation import MOVE_TOLERANCE
+from dscarver_wb.core.access.accessibility import AccessibilitySettings, analyse
+from dscarver_wb.core.access.cells import random_surface_points
+from dscarver_wb.core.access.cutter import Cutter
 from dscarver_wb.core.errors import InputError
-from dscarver_wb.core.finishing import FinishSettings, finish_patch, finish_surface, patch_surface
-from dscarver_wb.core.mesh import barycentric_points, face_normals
-from dscarver_wb.core.sample_models import blob, icosphere, plate, spherical_cap
-from dscarver_wb.core.spatial import NearestPoints
+from dscarver_wb.core.finish import scallop
+from dscarver_wb.core.finish.cutterlocation import MOVE_TOLERANCE
+from dscarver_wb.core.finish.finishing import FinishSettings, finish_patch, finish_surface, patch_surface
+from dscarver_wb.core.geometry.mesh import barycentric_points, face_normals
+from dscarver_wb.core.geometry.spatial import NearestPoints
+from dscarver_wb.core.samples.models import blob, icosphere, plate, spherical_cap
+from dscarver_wb.core.setups.decomposition import decompose
 
 BALL = Cutter.ball_end(4.0)
 R = BALL.ball_radius
@@ -194,9 +194,9 @@ def test_bad_input_is_refused_with_a_clear_message():
 def test_the_flat_field_is_the_distance_to_the_boundary_everywhere():
     # The passes deep inside a patch are as far apart as those near its rim: the field keeps
     # growing at the flat rate right to the middle of a 30 mm disc.
-    from dscarver_wb.core import heat
-    from dscarver_wb.core.finishing import _refine_patch
-    from dscarver_wb.core.topology import edge_table
+    from dscarver_wb.core.finish import heat
+    from dscarver_wb.core.finish.finishing import _refine_patch
+    from dscarver_wb.core.geometry.topology import edge_table
 
     disc = plate(circle(0, 0, 15.0, 120), spacing=0.7)
     V, F, normals, tensors, _ = _refine_patch(disc.vertices, disc.faces, 0.3)

@@ -7,15 +7,14 @@ import os
 import tempfile
 import unittest
 
-import numpy as np
-
 import FreeCAD
+import numpy as np
 import Part  # noqa: F401  (registers Part types before tool bits load their shapes)
 
 from dscarver_wb.app import accessibility
 from dscarver_wb.app.partmesh import mesh_to_feature
 from dscarver_wb.core.errors import InputError
-from dscarver_wb.core.sample_models import blob, relief, slotted_block
+from dscarver_wb.core.samples.models import blob, relief, slotted_block
 
 COARSE = dict(CellCount=300, DirectionCount=300, OrientationCount=200)
 BITS = "/usr/share/freecad/Mod/Path/Tools/Bit"

@@ -9,17 +9,16 @@ import subprocess
 import tempfile
 import unittest
 
-import numpy as np
-
 import FreeCAD
+import numpy as np
 import Part
 
 from dscarver_wb.app.partmesh import mesh_from_object, mesh_from_shape, mesh_to_feature
-from dscarver_wb.core import validation
-from dscarver_wb.core.curvature import principal_curvatures
 from dscarver_wb.core.errors import InputError
-from dscarver_wb.core.mesh import surface_area
-from dscarver_wb.core.sample_models import blob
+from dscarver_wb.core.geometry import validation
+from dscarver_wb.core.geometry.curvature import principal_curvatures
+from dscarver_wb.core.geometry.mesh import surface_area
+from dscarver_wb.core.samples.models import blob
 from dscarver_wb.environment import VENV
 
 DSCARVER_COMMAND = os.path.join(VENV, "bin", "dscarver")

@@ -11,19 +11,18 @@ import shutil
 import tempfile
 import unittest
 
-import numpy as np
-
 import FreeCAD
+import numpy as np
 
 from dscarver_wb.app import cam, fermat_finish
 from dscarver_wb.app.carve import CarveOptions, carve_document, finish_document, write_outputs
-from dscarver_wb.core import gcode, measurement
 from dscarver_wb.core.errors import DSCarverError
-from dscarver_wb.core.finishing import FinishSettings, finish_patch
-from dscarver_wb.core.kinematics import rotary_matrix
-from dscarver_wb.core.mesh import TriMesh
-from dscarver_wb.core.sample_models import blob, relief
-from dscarver_wb.core.spatial import NearestPoints
+from dscarver_wb.core.finish.finishing import FinishSettings, finish_patch
+from dscarver_wb.core.geometry.mesh import TriMesh
+from dscarver_wb.core.geometry.spatial import NearestPoints
+from dscarver_wb.core.samples.models import blob, relief
+from dscarver_wb.core.setups.kinematics import rotary_matrix
+from dscarver_wb.core.verify import gcode, measurement
 
 QUICK = dict(HeatIterations=2, RefineIterations=5, PointSpacing=0.15)
 COARSE = dict(CellCount=400, DirectionCount=250, OrientationCount=150)
@@ -318,7 +317,7 @@ class TestChainInAUsersDocument(unittest.TestCase):
         FreeCAD.closeDocument(self.document.Name)
 
     def test_carve_part_reuses_its_jobs_and_a_second_decomposition_names_its_own(self):
-        from dscarver_wb.app.carve import controller_factory, carve_part
+        from dscarver_wb.app.carve import carve_part, controller_factory
 
         first = carve_part(self.document, self.part, options())
         ops = [op for _, _, job_ops in first.jobs for op in job_ops]

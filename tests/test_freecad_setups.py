@@ -7,14 +7,13 @@ import os
 import tempfile
 import unittest
 
-import numpy as np
-
 import FreeCAD
+import numpy as np
 
 from dscarver_wb.app import accessibility, setups
 from dscarver_wb.app.partmesh import mesh_to_feature
 from dscarver_wb.core.errors import InputError
-from dscarver_wb.core.sample_models import tee
+from dscarver_wb.core.samples.models import tee
 
 COARSE = dict(CellCount=500, DirectionCount=300, OrientationCount=200)
 

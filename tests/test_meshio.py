@@ -1,10 +1,10 @@
 import numpy as np
 import pytest
 
-from dscarver_wb.core import meshio
 from dscarver_wb.core.errors import DSCarverError, InputError
-from dscarver_wb.core.mesh import surface_area
-from dscarver_wb.core.sample_models import blob
+from dscarver_wb.core.geometry import meshio
+from dscarver_wb.core.geometry.mesh import surface_area
+from dscarver_wb.core.samples.models import blob
 
 from .conftest import SHARED_MESHES, shared_mesh
 

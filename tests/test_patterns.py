@@ -6,15 +6,16 @@ the sharp-turn measure counts the corners of a square and none of a circle."""
 import numpy as np
 import pytest
 
-from dscarver_wb.core import gcode, measurement, planner, scallop
-from dscarver_wb.core.accessibility import AccessibilitySettings, analyse
-from dscarver_wb.core.cutter import Cutter
-from dscarver_wb.core.decomposition import decompose
+from dscarver_wb.core.access.accessibility import AccessibilitySettings, analyse
+from dscarver_wb.core.access.cutter import Cutter
 from dscarver_wb.core.errors import InputError
-from dscarver_wb.core.finishing import FinishSettings, finish_surface, patch_surface
-from dscarver_wb.core.mesh import TriMesh
-from dscarver_wb.core.sample_models import blob, plate, spherical_cap
-from dscarver_wb.core.spatial import NearestPoints
+from dscarver_wb.core.finish import scallop
+from dscarver_wb.core.finish.finishing import FinishSettings, finish_surface, patch_surface
+from dscarver_wb.core.geometry.mesh import TriMesh
+from dscarver_wb.core.geometry.spatial import NearestPoints
+from dscarver_wb.core.samples.models import blob, plate, spherical_cap
+from dscarver_wb.core.setups.decomposition import decompose
+from dscarver_wb.core.verify import gcode, measurement, planner
 
 BALL = Cutter.ball_end(4.0)
 R = BALL.ball_radius

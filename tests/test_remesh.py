@@ -1,10 +1,10 @@
 import numpy as np
 import pytest
 
-from dscarver_wb.core import validation
 from dscarver_wb.core.errors import InputError
-from dscarver_wb.core.mesh import edge_lengths, face_areas, face_normals, surface_area
-from dscarver_wb.core.remesh import isotropic_remesh, refine
+from dscarver_wb.core.geometry import validation
+from dscarver_wb.core.geometry.mesh import edge_lengths, face_areas, face_normals, surface_area
+from dscarver_wb.core.geometry.remesh import isotropic_remesh, refine
 
 from .conftest import shared_mesh
 

@@ -1,7 +1,7 @@
 import numpy as np
 
-from dscarver_wb.core import topology
-from dscarver_wb.core.sample_models import relief, torus
+from dscarver_wb.core.geometry import topology
+from dscarver_wb.core.samples.models import relief, torus
 
 
 def test_relief_has_one_boundary_loop_around_its_square():

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from dscarver_wb.core import meshio, validation
 from dscarver_wb.core.errors import MeshError
-from dscarver_wb.core.mesh import TriMesh, scaled_to, signed_volume, surface_area
+from dscarver_wb.core.geometry import meshio, validation
+from dscarver_wb.core.geometry.mesh import TriMesh, scaled_to, signed_volume, surface_area
 
 from .conftest import MESH_FILES, shared_mesh
 

@@ -22,9 +22,9 @@ import math
 
 import FreeCAD
 
-from ..core.accessibility import Accessibility, AccessibilitySettings, analyse
-from ..core.cutter import Cutter
-from ..core.directions import SAMPLINGS
+from ..core.access.accessibility import Accessibility, AccessibilitySettings, analyse
+from ..core.access.cutter import Cutter
+from ..core.access.directions import SAMPLINGS
 from ..core.errors import DSCarverError, InputError
 from . import progress
 from .feature import Stateless, add_properties, failed, has_result, write_result
@@ -184,7 +184,7 @@ def create(document, part, name: str = "Accessibility", **values):
                              "use one of: " + ", ".join(sorted(known)))
         setattr(obj, key, value)
     if FreeCAD.GuiUp:
-        from .accessibility_view import ViewProviderAccessibility
+        from ..gui.accessibility_view import ViewProviderAccessibility
 
         ViewProviderAccessibility(obj.ViewObject)
         if part is not None and part.ViewObject is not None:

@@ -20,7 +20,7 @@ import numpy as np
 from scipy.spatial import ConvexHull
 
 from ..core.errors import InputError
-from ..core.kinematics import program_frame
+from ..core.setups.kinematics import program_frame
 from . import fermat_finish
 from .pathcompat import Path, PathJob, PathPostProcessor, PathToolBit, PathToolController, job_gui, tool_bit_folder
 

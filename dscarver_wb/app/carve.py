@@ -21,7 +21,7 @@ import FreeCAD
 import numpy as np
 
 from ..core.errors import DSCarverError, InputError
-from ..core.kinematics import KINEMATICS, setup_frame
+from ..core.setups.kinematics import KINEMATICS, setup_frame
 from . import accessibility, cam, fermat_finish, progress, setups
 from .partmesh import mesh_to_feature
 

@@ -22,9 +22,9 @@ import FreeCAD
 import numpy as np
 
 from ..core.errors import DSCarverError, InputError
-from ..core.finishing import FinishSettings, finish_surface, patch_surface
-from ..core.kinematics import ac_angles, program_frame, setup_frame
-from ..core.mesh import surface_area
+from ..core.finish.finishing import FinishSettings, finish_surface, patch_surface
+from ..core.geometry.mesh import surface_area
+from ..core.setups.kinematics import ac_angles, program_frame, setup_frame
 from . import progress
 from .feature import failed
 from .partmesh import mesh_from_object, mesh_from_shape
@@ -296,7 +296,7 @@ def Create(name, obj=None, parentJob=None):
 
 def _attach_view(obj) -> None:
     if FreeCAD.GuiUp and obj.ViewObject is not None:
-        from .finish_view import attach
+        from ..gui.finish_view import attach
 
         attach(obj)
 

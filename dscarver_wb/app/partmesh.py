@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..core.errors import InputError
-from ..core.mesh import TriMesh
+from ..core.geometry.mesh import TriMesh
 
 # Chord tolerance of the tessellation of Part shapes, mm: well below a 0.02 mm scallop target's
 # influence on planning, and coarse enough to keep meshes of 60 mm parts near 10^5 faces.

@@ -17,8 +17,8 @@ import json
 
 import FreeCAD
 
-from ..core.decomposition import SOLVERS, Decomposition, DecompositionSettings, decompose
 from ..core.errors import DSCarverError, InputError
+from ..core.setups.decomposition import SOLVERS, Decomposition, DecompositionSettings, decompose
 from . import progress
 from .feature import Stateless, add_properties, failed, has_result, write_result
 
@@ -162,7 +162,7 @@ def create(document, accessibility, name: str = "Setups", **values):
     for key, value in values.items():
         setattr(obj, key, value)
     if FreeCAD.GuiUp:
-        from .setups_view import ViewProviderSetups
+        from ..gui.setups_view import ViewProviderSetups
 
         ViewProviderSetups(obj.ViewObject)
         if accessibility is not None and accessibility.ViewObject is not None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from ..core.cutter import Cutter
+from ..core.access.cutter import Cutter
 from ..core.errors import InputError
 
 

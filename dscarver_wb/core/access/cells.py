@@ -1,0 +1,176 @@
+"""Uniform blue-noise samples on a surface and the intrinsic Voronoi cell of each sample.
+
+Samples: Poisson-disk sample elimination (Yuksel 2015) from area-uniform random candidates, which
+gives exactly the requested count with blue-noise spacing. Cells: every face of a (refined) copy
+of the mesh goes to the sample nearest along the surface, by one multi-source Dijkstra over the dual
+graph; so the cells tile the surface exactly and their areas sum to the mesh area.
+"""
+
+from __future__ import annotations
+
+import heapq
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import dijkstra
+from scipy.spatial import cKDTree
+
+from ..errors import InputError
+from ..geometry import topology
+from ..geometry.mesh import TriMesh, barycentric_points, face_areas, face_centroids, face_normals
+from ..geometry.remesh import levels_for, subdivide
+
+CANDIDATES_PER_SAMPLE = 5
+FACES_PER_CELL = 16        # refine until a cell holds about this many faces ...
+MAX_CELL_MESH_FACES = 1_500_000   # ... unless the refined mesh would exceed this
+
+
+@dataclass(frozen=True)
+class SurfaceSamples:
+    points: np.ndarray      # (N, 3)
+    faces: np.ndarray       # (N,) face of the mesh each point lies on
+    bary: np.ndarray        # (N, 3) barycentric coordinates in that face
+    normals: np.ndarray     # (N, 3) face normal there
+    radius: float           # the Poisson-disk radius the count corresponds to, mm
+
+
+@dataclass(frozen=True)
+class SurfaceCells:
+    """An intrinsic Voronoi tessellation: the cells partition the faces of `mesh`."""
+    samples: SurfaceSamples     # the sites, located on `mesh`
+    mesh: TriMesh               # the mesh the cells are made of (the input, refined if needed)
+    parent_face: np.ndarray     # (m,) face of the input mesh each face of `mesh` lies in
+    face_cell: np.ndarray       # (m,) cell of every face of `mesh`
+    cell_area: np.ndarray       # (N,) mm^2
+    adjacency: sp.csr_matrix    # (N, N) length of the boundary two cells share, mm
+
+    @property
+    def count(self) -> int:
+        return len(self.cell_area)
+
+    def cell_faces(self, cell: int) -> np.ndarray:
+        return np.flatnonzero(self.face_cell == cell)
+
+
+def random_surface_points(V, F, count: int, rng: np.random.Generator):
+    areas = face_areas(V, F)
+    faces = rng.choice(len(F), size=count, p=areas / areas.sum())
+    r1, r2 = rng.random(count), rng.random(count)
+    s = np.sqrt(r1)
+    bary = np.stack([1 - s, s * (1 - r2), s * r2], axis=1)
+    return faces, bary
+
+
+def poisson_radius(area: float, count: int) -> float:
+    """Radius of `count` disks packed hexagonally on `area` (Yuksel's r_max in 2-D)."""
+    return float(np.sqrt(area / (2.0 * np.sqrt(3.0) * count)))
+
+
+def blue_noise_samples(mesh: TriMesh, count: int, seed: int = 0) -> SurfaceSamples:
+    """Exactly `count` well-spaced points on the surface, reproducible for a given seed."""
+    if int(count) != count or count < 1:
+        raise InputError(f"the sample count must be a positive whole number, got {count}", mesh.name,
+                         "ask for at least one sample, e.g. 2000")
+    count = int(count)
+    V, F = mesh.vertices, mesh.faces
+    rng = np.random.default_rng(seed)
+    n_candidates = max(CANDIDATES_PER_SAMPLE * count, count)
+    faces, bary = random_surface_points(V, F, n_candidates, rng)
+    points = barycentric_points(V, F, faces, bary)
+    area = float(face_areas(V, F).sum())
+    r_max = poisson_radius(area, count)
+    keep = _eliminate(points, count, 2.0 * r_max)
+    return SurfaceSamples(points[keep], faces[keep], bary[keep], face_normals(V, F)[faces[keep]], r_max)
+
+
+def _eliminate(points: np.ndarray, count: int, reach: float) -> np.ndarray:
+    """Weighted sample elimination: repeatedly drop the most crowded candidate."""
+    tree = cKDTree(points)
+    pairs = tree.query_pairs(reach, output_type="ndarray")
+    d = np.linalg.norm(points[pairs[:, 0]] - points[pairs[:, 1]], axis=1)
+    w = (1.0 - d / reach) ** 8
+    n = len(points)
+    weight = np.bincount(pairs[:, 0], w, n) + np.bincount(pairs[:, 1], w, n)
+    # Neighbour lists in CSR form for the update loop.
+    graph = sp.csr_matrix((np.r_[w, w], (np.r_[pairs[:, 0], pairs[:, 1]], np.r_[pairs[:, 1], pairs[:, 0]])),
+                          shape=(n, n))
+    indptr, indices, data = graph.indptr, graph.indices, graph.data
+    alive = np.ones(n, bool)
+    heap = [(-weight[i], i) for i in range(n)]
+    heapq.heapify(heap)
+    remaining = n
+    while remaining > count:
+        negative, i = heapq.heappop(heap)
+        if not alive[i] or -negative != weight[i]:
+            continue  # stale entry
+        alive[i] = False
+        remaining -= 1
+        for j, wij in zip(indices[indptr[i]:indptr[i + 1]], data[indptr[i]:indptr[i + 1]]):
+            if alive[j]:
+                weight[j] -= wij
+                heapq.heappush(heap, (-weight[j], j))
+    return np.flatnonzero(alive)
+
+
+def voronoi_cells(mesh: TriMesh, count: int, seed: int = 0) -> SurfaceCells:
+    """`count` blue-noise sites and their intrinsic Voronoi cells on the surface."""
+    area = float(face_areas(mesh.vertices, mesh.faces).sum())
+    spacing = 2.0 * poisson_radius(area, count)
+    # Refine so that a cell holds enough faces for its boundary to follow the true bisector, as
+    # far as the face budget allows (the tiling is exact either way; only the boundaries coarsen).
+    # The median edge decides, not the longest: a few long or sliver faces must not multiply the
+    # whole mesh (squirrel: 90th percentile 4x the faces of the median for the same cells).
+    budget = int(np.floor(np.log(MAX_CELL_MESH_FACES / max(len(mesh.faces), 1)) / np.log(4)))
+    levels = min(levels_for(mesh, spacing / np.sqrt(FACES_PER_CELL), percentile=50.0), max(budget, 0))
+    refined = subdivide(mesh, levels)
+    cell_mesh, parent = refined.mesh, refined.parent_face
+    samples = blue_noise_samples(cell_mesh, count, seed)
+    face_cell = _nearest_site_faces(cell_mesh, samples)
+    areas = face_areas(cell_mesh.vertices, cell_mesh.faces)
+    cell_area = np.bincount(face_cell, areas, minlength=count)
+    return SurfaceCells(samples, cell_mesh, parent, face_cell, cell_area,
+                        _cell_adjacency(cell_mesh, face_cell, count))
+
+
+def _nearest_site_faces(mesh: TriMesh, samples: SurfaceSamples) -> np.ndarray:
+    """Nearest site of every face by one multi-source Dijkstra over the dual graph (face centroids
+    joined across shared edges). Each face's predecessor in the shortest-path tree has the same
+    source, so every cell is one edge-connected piece."""
+    V, F = mesh.vertices, mesh.faces
+    m, count = len(F), len(samples.points)
+    centroids = face_centroids(V, F)
+    dual = topology.face_adjacency(F).tocoo()
+    upper = dual.row < dual.col
+    a, b = dual.row[upper], dual.col[upper]
+    length = np.linalg.norm(centroids[a] - centroids[b], axis=1)
+    # Virtual nodes m..m+count stand for the sites, each joined to the face it lies on.
+    site_node = np.arange(m, m + count)
+    to_face = np.maximum(np.linalg.norm(centroids[samples.faces] - samples.points, axis=1), 1e-12)
+    graph = sp.csr_matrix((np.r_[length, to_face], (np.r_[a, site_node], np.r_[b, samples.faces])),
+                          shape=(m + count, m + count))
+    _, _, source = dijkstra(graph, directed=False, indices=site_node, min_only=True,
+                            return_predecessors=True)
+    face_cell = source[:m] - m
+    if (face_cell < 0).any():
+        raise InputError("some faces cannot be reached from any sample along the surface",
+                         mesh.name, "validate the mesh: it has pieces joined only at vertices")
+    return face_cell
+
+
+def _cell_adjacency(mesh: TriMesh, face_cell: np.ndarray, count: int) -> sp.csr_matrix:
+    V, F = mesh.vertices, mesh.faces
+    table = topology.edge_table(F)
+    adjacency = topology.face_adjacency(F, table).tocoo()
+    upper = adjacency.row < adjacency.col
+    f, g = adjacency.row[upper], adjacency.col[upper]
+    ci, cj = face_cell[f], face_cell[g]
+    differ = ci != cj
+    f, g, ci, cj = f[differ], g[differ], ci[differ], cj[differ]
+    # The shared edge of faces f and g: the two vertices they have in common.
+    shared = (F[f][:, :, None] == F[g][:, None, :]).any(axis=2)
+    ends = F[f][shared].reshape(-1, 2)
+    length = np.linalg.norm(V[ends[:, 0]] - V[ends[:, 1]], axis=1)
+    matrix = sp.csr_matrix((np.r_[length, length], (np.r_[ci, cj], np.r_[cj, ci])), shape=(count, count))
+    matrix.sum_duplicates()
+    return matrix

@@ -1,0 +1,235 @@
+"""Cutter locations of a ball-end path under a fixed tool axis, checked against the whole part.
+
+A contact point p with unit normal n puts the ball's centre at c = p + R n and the tip at
+c - R a (a: the tool axis, tip to spindle). On a faceted part that ideal centre can sit a little
+inside the surface (concave folds, facets) or float above it: every centre is moved along the axis
+to exactly R from the part (drop-cutter contact, as FreeCAD's 3D Surface does with OpenCAMLib).
+Between consecutive locations the straight move is sampled every 0.03 mm; where it dips more
+than 2 microns below R the deepest sample becomes a location of its own, moved out the same way;
+a move from under an overhang up over it has its lower end raised instead. The shank and holder are
+checked by rays (the accessibility probe); a location where they would touch is lifted along the
+axis until they are free. How far each location ended above its ideal centre is kept: lifts beyond
+the tolerance are reported (material left), never hidden.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..access.accessibility import CutterProbe
+from ..access.cutter import Cutter
+from ..access.directions import perpendicular_frames
+from ..geometry.spatial import NearestPoints, RayScene
+from .scallop import segment_samples
+
+CONTACT_TOLERANCE = 1e-4    # mm: how exactly a centre is put at R from the part
+ROUNDS = 8
+MOVE_SAMPLE = 0.03        # mm between checked points of a straight move
+SAMPLE_ROUNDS = 8         # rounds of raised samples before ends are raised instead
+MOVE_ROUNDS = 60
+MOVE_TOLERANCE = 0.002    # mm a straight move may dip below R: far under machine accuracy, and
+                          # a tighter bound multiplies the points on small convex features
+
+
+@dataclass(frozen=True)
+class CutterLocations:
+    centres: np.ndarray     # (n, 3) ball centres, part frame
+    tips: np.ndarray        # (n, 3)
+    lift: np.ndarray        # (n,) mm above the ideal centre along the axis (negative: dropped)
+    inserted: np.ndarray    # (n,) bool: added between two locations to keep a move clear
+    collision_lifts: int    # locations lifted to free the shank or holder
+    min_clearance: float    # smallest distance centre-to-part minus R over locations and moves
+    runs: np.ndarray        # (n,) cutting run of each location; moves between runs are retractions
+
+    @property
+    def count(self) -> int:
+        return len(self.centres)
+
+    def run_slices(self) -> list[slice]:
+        """Index ranges of the cutting runs, in order."""
+        starts = np.flatnonzero(np.diff(self.runs)) + 1
+        bounds = np.concatenate([[0], starts, [len(self.runs)]]).tolist()
+        return [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+
+
+def _to_contact(surface: NearestPoints, centres: np.ndarray, axis: np.ndarray, radius: float,
+                escape: float, only_up: bool = False) -> np.ndarray:
+    """Move centres along `axis` until they are R from the part (Newton steps on the distance)."""
+    c = centres.copy()
+    for _ in range(ROUNDS):
+        d, nearest, _ = surface.nearest(c)
+        error = radius - d                       # > 0: too close (gouging)
+        if only_up:
+            error = np.maximum(error, 0.0)
+        active = np.abs(error) > CONTACT_TOLERANCE
+        if not active.any():
+            break
+        away = (c - nearest) / np.maximum(d, 1e-12)[:, None]
+        rate = np.clip(away @ axis, 0.2, 1.0)     # how fast distance grows moving along the axis
+        step = np.where(active, error / rate, 0.0)
+        # Never drop by more than the gap to the surface allows in one step.
+        step = np.maximum(step, -0.5 * radius)
+        c = c + step[:, None] * axis
+    d, _, _ = surface.nearest(c)
+    short = radius - d > CONTACT_TOLERANCE
+    if short.any():                              # guaranteed exit: climb until clear
+        for _ in range(40):
+            c[short] += (radius - d[short] + CONTACT_TOLERANCE)[:, None] * axis
+            d[short] = surface.nearest(c[short])[0]
+            short = radius - d > CONTACT_TOLERANCE
+            if not short.any():
+                break
+        # Still short: the part overhangs the point along this axis (a fold the accessibility
+        # probes stepped over). Climb in doubling steps to the first height that clears it (at
+        # worst above the whole part); the moves to and from it are made safe like any other,
+        # and the lift is reported.
+        _climb(surface, c, np.flatnonzero(short), axis, radius, escape)
+    return c
+
+
+def _climb(surface, centres, index, axis, radius, escape) -> None:
+    """Lift centres[index] (in place) to about the lowest height along the axis at which the ball
+    clears the part: doubling steps, then bisection, so neighbours end at consistent heights."""
+    _lowest_lift(centres, index, axis, escape,
+                 lambda points: radius - surface.nearest(points)[0] <= CONTACT_TOLERANCE)
+
+
+def _lowest_lift(centres, index, axis, escape, clear, bisections: int = 6) -> None:
+    low = np.zeros(len(index))
+    high = np.full(len(index), np.nan)
+    step = 0.05
+    todo = np.arange(len(index))
+    while len(todo) and step < escape:
+        ok = clear(centres[index[todo]] + step * axis)
+        high[todo[ok]] = step
+        low[todo[~ok]] = step
+        todo = todo[~ok]
+        step *= 2.0
+    high[todo] = escape
+    found = np.flatnonzero(high < escape)
+    for _ in range(bisections):
+        if not len(found):
+            break
+        middle = 0.5 * (low[found] + high[found])
+        ok = clear(centres[index[found]] + middle[:, None] * axis)
+        high[found[ok]] = middle[ok]
+        low[found[~ok]] = middle[~ok]
+    centres[index] += high[:, None] * axis
+
+
+def locate(contacts: np.ndarray, normals: np.ndarray, axis, cutter: Cutter, surface: NearestPoints,
+           scene: RayScene, clearance: float = 0.02, runs: np.ndarray | None = None) -> CutterLocations:
+    """Cutter locations for the contact points; `runs` (n,) numbers the cutting runs (one by
+    default): the moves between two runs are retractions, planned elsewhere, and not checked."""
+    runs = np.zeros(len(contacts), dtype=np.int64) if runs is None else np.asarray(runs, dtype=np.int64)
+    axis = np.asarray(axis, dtype=np.float64)
+    axis = axis / np.linalg.norm(axis)
+    R = cutter.ball_radius
+    ideal = contacts + R * normals
+    probe = CutterProbe(scene, cutter, clearance)
+    e1, e2 = (f[0] for f in perpendicular_frames(axis[None, :]))
+    lo, hi = surface.mesh.vertices.min(axis=0), surface.mesh.vertices.max(axis=0)
+    escape = float(np.linalg.norm(hi - lo)) + 2 * R   # a lift past the whole part always frees
+    centres = _to_contact(surface, ideal, axis, R, escape)
+    lifted = _lift_free(probe, centres, axis, e1, e2, R, escape)
+    _clear_balls(surface, centres, axis, R, escape)
+    inserted = np.zeros(len(centres), dtype=bool)
+    ideal_all = ideal
+    # Moves between locations (after any lift): each straight move is sampled at most
+    # MOVE_SAMPLE apart; where one would cut in by more than MOVE_TOLERANCE, its deepest sample
+    # becomes a location, moved out along the axis (and freed of the shank), until all are clear.
+    dirty = np.flatnonzero(runs[:-1] == runs[1:])   # moves to check: all, then those next to changes
+    for round_ in range(MOVE_ROUNDS):
+        if not len(dirty):
+            break
+        owner, t, samples = _move_samples(centres, dirty)
+        d = surface.nearest(samples)[0]
+        cut = R - d > MOVE_TOLERANCE
+        if not cut.any():
+            break
+        if round_ >= SAMPLE_ROUNDS:
+            # Still cutting: a move from under an overhang up over it, which no raised sample
+            # mends. Raise the lower end to the higher one's height (along the axis), and again
+            # next round, until the run passes over the overhang instead of through it.
+            bad = np.unique(owner[cut])
+            height = centres @ axis
+            low = np.where(height[bad] < height[bad + 1], bad, bad + 1)
+            high = np.where(low == bad, bad + 1, bad)
+            raise_by = np.zeros(len(centres))
+            np.maximum.at(raise_by, low, height[high] - height[low] + CONTACT_TOLERANCE)
+            moved = np.flatnonzero(raise_by > 0)
+            raised = centres[moved] + raise_by[moved, None] * axis
+            lifted += _lift_free(probe, raised, axis, e1, e2, R, escape)
+            _clear_balls(surface, raised, axis, R, escape)
+            centres[moved] = raised
+            dirty = _next_to(moved, runs)
+            continue
+        # The deepest cutting sample of each move becomes a location, raised to clear the part.
+        depth = np.where(cut, R - d, -np.inf)
+        worst = np.full(len(centres) - 1, -np.inf)
+        np.maximum.at(worst, owner, depth)
+        pick = np.flatnonzero(cut & (depth == worst[owner]))
+        pick = pick[np.unique(owner[pick], return_index=True)[1]]
+        fixed = _to_contact(surface, samples[pick], axis, R, escape, only_up=True)
+        lifted += _lift_free(probe, fixed, axis, e1, e2, R, escape)
+        _clear_balls(surface, fixed, axis, R, escape)
+        move, fraction = owner[pick], t[pick][:, None]
+        ideal_cut = (1 - fraction) * ideal_all[move] + fraction * ideal_all[move + 1]
+        centres = np.insert(centres, move + 1, fixed, axis=0)
+        ideal_all = np.insert(ideal_all, move + 1, ideal_cut, axis=0)
+        inserted = np.insert(inserted, move + 1, True)
+        runs = np.insert(runs, move + 1, runs[move])
+        dirty = _next_to(move + 1 + np.arange(len(move)), runs)   # where they landed
+    lift = (centres - ideal_all) @ axis
+    samples = np.vstack([centres, _move_samples(centres, np.flatnonzero(runs[:-1] == runs[1:]))[2]])
+    margin = float((surface.nearest(samples)[0] - R).min()) if len(samples) else 0.0
+    return CutterLocations(centres, centres - R * axis, lift, inserted, lifted, margin, runs)
+
+
+def _next_to(points: np.ndarray, runs: np.ndarray) -> np.ndarray:
+    """The moves inside a run that start or end at the given locations."""
+    moves = np.concatenate([points - 1, points])
+    moves = np.unique(moves[(moves >= 0) & (moves < len(runs) - 1)])
+    return moves[runs[moves] == runs[moves + 1]]
+
+
+def _clear_balls(surface, centres, axis, radius, escape) -> None:
+    """A lift along the axis can carry the ball into an overhang: such centres go clear of the
+    whole part (in place)."""
+    if len(centres):
+        short = radius - surface.nearest(centres)[0] > CONTACT_TOLERANCE
+        _climb(surface, centres, np.flatnonzero(short), axis, radius, escape)
+
+
+def _move_samples(centres: np.ndarray, moves: np.ndarray | None = None):
+    """(move index, fraction, point) of samples inside the given moves (all by default), at most
+    MOVE_SAMPLE apart."""
+    if moves is None:
+        moves = np.arange(len(centres) - 1)
+    owner, t, points = segment_samples(centres[moves], centres[moves + 1], MOVE_SAMPLE, centred=True)
+    return moves[owner], t, points
+
+
+def _lift_free(probe, centres, axis, e1, e2, radius, escape) -> int:
+    """Lift (in place) the centres whose shank or holder would touch the part to about the lowest
+    height along the axis where they are free; returns how many were lifted."""
+    shape = centres.shape
+    axes, f1, f2 = (np.broadcast_to(v, shape) for v in (axis, e1, e2))
+    blocked = np.flatnonzero(~_free(probe, centres, axes, f1, f2, radius))
+    if len(blocked):
+        _lowest_lift(centres, blocked, axis, escape,
+                     lambda points: _free(probe, points, np.broadcast_to(axis, points.shape),
+                                          np.broadcast_to(e1, points.shape),
+                                          np.broadcast_to(e2, points.shape), radius))
+    return len(blocked)
+
+
+def _free(probe: CutterProbe, centres, axes, e1, e2, radius) -> np.ndarray:
+    """The bodies above the ball meet nothing; rays start just above the ball's equator so that
+    the contact itself does not count."""
+    if not len(centres):
+        return np.zeros(0, dtype=bool)
+    return probe.free(np.ascontiguousarray(centres), np.ascontiguousarray(axes),
+                      np.ascontiguousarray(e1), np.ascontiguousarray(e2))

@@ -1,0 +1,324 @@
+"""Finishing of one patch under one tool axis: the paper's iso-scallop Fermat spiral (section 5),
+or the conventional zigzag and contour-parallel patterns it is compared with (section 6).
+
+    refine the patch well below the pass gap, carrying normals and curvature tensors
+    fermat:  iso-scallop field (heat) -> isoline loops (isolines) -> one connected Fermat spiral
+             (fermat) -> resampled, projected, refined (pathrefine)
+    contour: the same field and loops -> one pass per loop, linked inward (contourparallel)
+    zigzag:  plane sections at a scallop-holding spacing, linked end to end (zigzag)
+    -> cutter locations of every run checked against the whole part (cutterlocation)
+Everything is in the part's frame, millimetres; the result knows its cutting runs, how high each
+retraction between them must go, where the ball does not fit (unmachinable area) and where
+locations had to be lifted (material left).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..access.cells import random_surface_points
+from ..access.cutter import Cutter
+from ..errors import InputError
+from ..geometry.curvature import principal_curvatures
+from ..geometry.mesh import TriMesh, barycentric_points, edge_lengths, face_areas
+from ..geometry.remesh import midpoint_split
+from ..geometry.spatial import NearestPoints, RayScene
+from ..geometry.topology import edge_table
+from . import contourparallel, fermat, heat, isolines, links, pathrefine, zigzag
+from .cutterlocation import CutterLocations, locate
+from .scallop import check_scallop, flat_gap
+
+PATTERNS = ("fermat", "zigzag", "contour")
+RETRACT_MARGIN = 1.0    # mm beside the cutter's widest body a retraction's traverse must clear
+MAX_REFINED_FACES = 3_000_000
+
+
+@dataclass(frozen=True)
+class FinishSettings:
+    scallop: float = 0.02           # mm, the residual height aimed at
+    pattern: str = "fermat"
+    heat_iterations: int = 3        # rounds of the nonhomogeneous heat method (the paper: 2 to 4)
+    refine_iterations: int = 20     # path refinement iterations (the paper: 40)
+    refine_weights: tuple = (0.1, 0.7, 0.2)   # smoothing, attraction, repulsion (the paper: 0.6,
+                                    # 0.2, 0.2, which rounds inner corners faster than attraction
+                                    # refills them: 98.6% instead of 99.4% within 1.1 x target on
+                                    # a flat square)
+    edge_ratio: float = 0.4         # refined edges (3 in 4) at most this times the flat gap
+    margin: float = 0.95            # gaps are shrunk by this (the authors' choice)
+    point_spacing: float = 0.1      # mm between path points
+    raster_direction: tuple | None = None   # zigzag passes along this direction (part frame,
+                                    # projected across the tool axis); None: across the narrowest width
+    zigzag_stepover: str = "scallop"  # scallop: plane steps that hold the target on the whole patch;
+                                    # constant: the flat gap everywhere (a conventional stepover)
+    seed: int = 0
+
+    def __post_init__(self):
+        if self.pattern not in PATTERNS:
+            raise InputError(f"unknown pattern '{self.pattern}'", None, "choose one of " + ", ".join(PATTERNS))
+        if self.zigzag_stepover not in zigzag.STEPOVERS:
+            raise InputError(f"unknown zigzag stepover '{self.zigzag_stepover}'", None,
+                             "choose " + " or ".join(zigzag.STEPOVERS))
+        if not (0 < self.margin <= 1) or not (0 < self.edge_ratio <= 1):
+            raise InputError("margin and edge ratio must lie in (0, 1]", None, "keep 0.95 and 0.4")
+        if self.heat_iterations < 0 or self.refine_iterations < 0:
+            raise InputError("iteration counts cannot be negative", None, "the paper uses 3 and 40")
+        if not self.point_spacing > 0:
+            raise InputError("the point spacing must be positive", None, "give e.g. 0.1 mm")
+
+
+@dataclass
+class FinishingPath:
+    axis: np.ndarray                # tool axis, tip to spindle, part frame
+    contacts: np.ndarray            # (n, 3) contact points on the patch
+    normals: np.ndarray             # (n, 3)
+    locations: CutterLocations      # the ball centres and tips actually programmed, with their runs
+    surface: TriMesh                # the refined patch
+    flat_gap: float
+    gap_range: tuple                # (min, max) of the gap over the patch, mm
+    unmachinable_area: float        # mm^2 where the ball does not fit the concavity across the path
+    lifted_length: float            # mm of path whose ball no longer touches its contact point
+    lifted_area: float              # ... times the local gap: area left above the target
+    max_lift: float                 # mm
+    loops: int
+    chains: int
+    branches: int
+    refine_iterations: int
+    widest: float
+    narrowest: float
+    pattern: str = "fermat"
+    scallop: float = 0.02           # the target, mm
+    passes: int = 0                 # isoline loops (fermat, contour) or plane sections (zigzag)
+    links: int = 0                  # steps between passes cut on the surface (zigzag, contour)
+    link_heights: list = field(default_factory=list)  # per retraction: tip height along the axis
+                                    # that clears the part between the two runs, mm
+    timings: dict = field(default_factory=dict)
+
+    def runs(self, which: str = "tips") -> list[np.ndarray]:
+        """The cutting runs as polylines of tips (or "centres")."""
+        points = getattr(self.locations, which)
+        return [points[s] for s in self.locations.run_slices()]
+
+    @property
+    def length(self) -> float:
+        return float(sum(np.linalg.norm(np.diff(r, axis=0), axis=1).sum() for r in self.runs()))
+
+    @property
+    def cutting_runs(self) -> int:
+        return len(self.locations.run_slices()) if len(self.contacts) else 0
+
+    def summary(self) -> dict:
+        return {"pattern": self.pattern, "points": int(self.locations.count), "path_length_mm": self.length,
+                "cutting_runs": self.cutting_runs, "passes": self.passes, "links": self.links,
+                "retraction_heights_mm": [float(h) for h in self.link_heights],
+                "loops": self.loops, "spirals": self.chains,
+                "branches": self.branches, "flat_gap_mm": self.flat_gap,
+                "gap_range_mm": list(self.gap_range),
+                "unmachinable_area_mm2": self.unmachinable_area,
+                "lifted_length_mm": self.lifted_length, "lifted_area_mm2": self.lifted_area,
+                "max_lift_mm": self.max_lift, "collision_lifts": self.locations.collision_lifts,
+                "min_clearance_mm": self.locations.min_clearance,
+                "refine_iterations": self.refine_iterations, "widest_spacing": self.widest,
+                "narrowest_spacing": self.narrowest, "timings": dict(self.timings)}
+
+
+def submesh(V: np.ndarray, F: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    used, inverse = np.unique(F[faces], return_inverse=True)
+    return V[used], inverse.reshape(-1, 3)
+
+
+class SurfaceProjector:
+    """Closest points on a mesh with normals interpolated from its vertices."""
+
+    def __init__(self, V: np.ndarray, F: np.ndarray, normals: np.ndarray):
+        self.V, self.F, self.vertex_normals = V, F, normals
+        self.nearest = NearestPoints(TriMesh(V, F, "patch"))
+
+    def __call__(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        _, closest, face = self.nearest.nearest(points)
+        a, b, c = (self.V[self.F[face, k]] for k in range(3))
+        v0, v1, v2 = b - a, c - a, closest - a
+        d00, d01, d11 = (v0 * v0).sum(1), (v0 * v1).sum(1), (v1 * v1).sum(1)
+        d20, d21 = (v2 * v0).sum(1), (v2 * v1).sum(1)
+        den = np.maximum(d00 * d11 - d01 ** 2, 1e-300)
+        w1 = (d11 * d20 - d01 * d21) / den
+        w2 = (d00 * d21 - d01 * d20) / den
+        w0 = 1.0 - w1 - w2
+        n = (w0[:, None] * self.vertex_normals[self.F[face, 0]] + w1[:, None] * self.vertex_normals[self.F[face, 1]]
+             + w2[:, None] * self.vertex_normals[self.F[face, 2]])
+        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+        return closest, n
+
+
+def _refine_patch(V, F, edge: float):
+    """Midpoint subdivision until most edges are below `edge`, carrying normals and curvature
+    tensors computed on the unrefined patch (a refined flat facet has no curvature of its own)."""
+    curvature = principal_curvatures(V, F)
+    attributes = np.hstack([V, curvature.normals, curvature.tensors.reshape(-1, 9)])
+    lengths = edge_lengths(V, F)
+    levels = int(max(0, np.ceil(np.log2(np.percentile(lengths, 75) / edge)))) if len(F) else 0
+    if len(F) * 4 ** levels > MAX_REFINED_FACES:
+        raise InputError(f"the patch would need {len(F) * 4 ** levels:.3g} triangles at this scallop",
+                         None, "finish smaller patches or accept a larger scallop height")
+    for _ in range(levels):
+        attributes, F = midpoint_split(attributes, F)
+    V = attributes[:, :3]
+    normals = attributes[:, 3:6]
+    normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
+    tensors = attributes[:, 6:].reshape(-1, 3, 3)
+    return np.ascontiguousarray(V), F, normals, tensors, levels
+
+
+def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSettings = FinishSettings(),
+                   part: TriMesh | None = None, progress=None) -> FinishingPath:
+    """The finishing path of `surface` (an open, connected patch) along the tool axis in the
+    settings' pattern: one continuous iso-scallop Fermat spiral, or zigzag or contour-parallel
+    runs; locations are checked against `part` (the whole part; the surface itself by default)."""
+    started = time.perf_counter()
+    timings = {}
+    last = [started]
+
+    def lap(stage: str) -> None:
+        now = time.perf_counter()
+        timings[stage] = now - last[0]
+        last[0] = now
+
+    def begin(stage: str, fraction: float) -> None:
+        """Report the stage now running (again, as it advances)."""
+        if progress:
+            progress(stage, fraction)
+
+    R = cutter.ball_radius
+    check_scallop(settings.scallop, R)
+    axis = np.asarray(axis, dtype=np.float64)
+    if not np.linalg.norm(axis) > 0:
+        raise InputError("the tool axis has no length", surface.name, "give a direction, e.g. 0,0,1")
+    axis = axis / np.linalg.norm(axis)
+    table = edge_table(surface.faces)
+    if not table.boundary.any():
+        raise InputError("the surface to finish is closed", surface.name,
+                         "decompose the part into setups (dscarver carve) or give an open surface")
+    flat = flat_gap(R, settings.scallop)
+    begin("refining the patch", 0.0)
+    V, F, normals, tensors, _ = _refine_patch(surface.vertices, surface.faces, settings.edge_ratio * flat)
+    lap("refine")
+    project = SurfaceProjector(V, F, normals)
+    vertex_tree = cKDTree(V)
+    stats = dict(loops=0, chains=0, branches=0, refine_iterations=0, widest=np.nan, narrowest=np.nan,
+                 passes=0, links=0)
+    if settings.pattern == "zigzag":
+        begin("zigzag passes", 0.1)
+        passes = zigzag.raster(V, F, normals, tensors, axis, R, settings.scallop, settings.margin, project,
+                               settings.raster_direction, settings.zigzag_stepover)
+        runs, gaps, fits = passes.runs, passes.gap, passes.fits
+        stats.update(passes=passes.passes, links=passes.links)
+        lap("zigzag passes")
+    else:
+        boundary = np.unique(edge_table(F).edges[edge_table(F).boundary])
+        begin("scallop field", 0.1)
+        field_ = heat.scallop_field(V, F, boundary, normals, tensors, R, settings.scallop,
+                                    settings.heat_iterations, settings.margin,
+                                    progress=lambda f: begin("scallop field", 0.1 + 0.25 * f))
+        gaps, fits = field_.gap, field_.fits
+        lap("scallop field")
+        step = field_.flat_gap
+        offset = 0.5 * step
+        count = int(np.floor((field_.phi.max() - offset) / step)) + 1
+        if count <= 0:                       # narrower than one pass: one loop along the middle
+            offset, count = 0.5 * field_.phi.max(), 1
+        loops = isolines.isolines(V, F, field_.phi, offset, step, count)
+        if not loops:
+            raise InputError("the patch is too small for a pass", surface.name,
+                             "merge it with a neighbour or use a smaller cutter")
+        if settings.pattern == "contour":
+            begin("contour passes", 0.35)
+            rings = contourparallel.contours(loops, F, field_.phi, offset, step, count, project, flat)
+            runs = rings.runs
+            stats.update(passes=rings.loops, links=rings.links, loops=rings.loops)
+            lap("contour passes")
+        else:
+            runs = [_fermat_run(V, F, field_, loops, offset, step, count, project, vertex_tree,
+                                settings, stats, lap, begin)]
+
+    begin("cutter locations", 0.8)
+    pieces = [pathrefine.resample(run, settings.point_spacing) for run in runs]
+    run_ids = np.repeat(np.arange(len(pieces)), [len(p) for p in pieces])
+    contacts, contact_normals = project(np.vstack(pieces))
+    part = part if part is not None else surface
+    locations = locate(contacts, contact_normals, axis, cutter, NearestPoints(part), RayScene(part),
+                       runs=run_ids)
+    corridor = max(b.radius for b in cutter.bodies()) + RETRACT_MARGIN
+    ends = locations.run_slices()
+    link_heights = [links.traverse_height(part.vertices, axis, locations.tips[a.stop - 1],
+                                          locations.tips[b.start], corridor)
+                    for a, b in zip(ends[:-1], ends[1:])]
+    lap("cutter locations")
+
+    def gap_at(points):
+        return gaps[vertex_tree.query(points)[1]]
+
+    # Material left where the ball no longer touches its contact point (lifted out of a fold).
+    left = np.linalg.norm(locations.centres[~locations.inserted] - contacts, axis=1) - R
+    lifted = left > settings.scallop
+    seg = np.linalg.norm(np.diff(contacts, axis=0), axis=1) * (np.diff(run_ids) == 0)
+    seg_len = np.concatenate([seg, [0.0]])
+    lifted_length = float(seg_len[lifted].sum())
+    unfit_faces = fits[F].mean(axis=1) < 0.5
+    timings["total"] = time.perf_counter() - started
+    return FinishingPath(axis, contacts, contact_normals, locations, surface.with_arrays(V, F),
+                         settings.margin * flat,
+                         (float(gaps.min()), float(gaps.max())),
+                         float(face_areas(V, F)[unfit_faces].sum()), lifted_length,
+                         float((seg_len[lifted] * gap_at(contacts[lifted])).sum()) if lifted.any() else 0.0,
+                         float(max(0.0, left.max())) if len(left) else 0.0,
+                         stats["loops"], stats["chains"], stats["branches"], stats["refine_iterations"],
+                         stats["widest"], stats["narrowest"], settings.pattern, settings.scallop, stats["passes"],
+                         stats["links"], link_heights, timings)
+
+
+def _fermat_run(V, F, field_, loops, offset, step, count, project, vertex_tree, settings, stats, lap, begin):
+    """One connected Fermat spiral through the loops, refined on the surface."""
+    begin("fermat spiral", 0.35)
+    spiral = fermat.connect(loops, F, field_.phi, offset, step, count, step)
+    lap("fermat spiral")
+    begin("refine path", 0.45)
+
+    def gap_at(points):
+        return field_.gap[vertex_tree.query(points)[1]]
+
+    area = float(face_areas(V, F).sum())
+    rng = np.random.default_rng(settings.seed)
+    sample_faces, bary = random_surface_points(V, F, int(min(200_000, max(100, area / (0.5 * step) ** 2))), rng)
+    samples = barycentric_points(V, F, sample_faces, bary)
+    # Within a pass of the boundary (corners of the patch) no move of the path helps: not anchors.
+    samples = samples[field_.phi[vertex_tree.query(samples)[1]] > step]
+    # Refinement moves passes at the scale of the gap: a third of it between points is enough
+    # there (a quarter of the pairs to weigh); the path is resampled finer afterwards.
+    points = pathrefine.resample(spiral.points, max(settings.point_spacing, step / 3.0))
+    refined = pathrefine.refine(points, project, gap_at, samples, settings.refine_iterations,
+                                tuple(settings.refine_weights),
+                                progress=lambda f: begin("refine path", 0.45 + 0.35 * f))
+    stats.update(loops=spiral.loops, chains=spiral.chains, branches=spiral.branches, passes=spiral.loops,
+                 refine_iterations=refined.iterations, widest=refined.widest, narrowest=refined.narrowest)
+    lap("refine path")
+    return refined.points
+
+
+def patch_surface(decomposition, patch: int) -> TriMesh:
+    """The patch's faces of the cell mesh as a mesh of its own."""
+    cells = decomposition.accessibility.cells
+    V, F = submesh(cells.mesh.vertices, cells.mesh.faces, decomposition.patch_faces(patch))
+    return TriMesh(V, F, f"{cells.mesh.name} patch {patch + 1}")
+
+
+def finish_patch(decomposition, patch: int, settings: FinishSettings = FinishSettings(),
+                 cutter: Cutter | None = None, progress=None) -> FinishingPath:
+    if not 0 <= patch < len(decomposition.patches):
+        raise InputError(f"there is no patch {patch + 1}", None,
+                         f"choose a patch from 1 to {len(decomposition.patches)}")
+    acc = decomposition.accessibility
+    return finish_surface(patch_surface(decomposition, patch), decomposition.patches[patch].axis,
+                          cutter or acc.cutter, settings, part=acc.mesh, progress=progress)

@@ -1,0 +1,134 @@
+"""Scallop and pass spacing of a ball-end cutter, and the residual a path leaves behind.
+
+Gap (the paper's equation 1, Kim et al. 2006): passes g apart on a surface whose normal curvature
+across the path is k (1/mm, positive on convex regions, see core.curvature) leave a scallop
+h ~= g^2 (1 + R k) / (8 R), so g = sqrt(8 h R / (1 + R k)). Where 1 + R k <= 0 the concavity is
+tighter than the ball: the ball cannot touch there at all and the area is unmachinable with this
+cutter. On a flat surface the exact gap is 2 sqrt(2 R h - h^2); `gap` scales the formula to it.
+
+Residual (the paper's measuring protocol): ball centre = tip + R * tool axis; the material left at
+a surface point s with normal n is the height along n at which the normal line first enters a
+swept ball, min over balls of (c - s).n - sqrt(R^2 - |c - s|^2 + ((c - s).n)^2). Negative values
+are gouges (the ball reaches below the design surface).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from ..errors import InputError
+
+NO_CUT = np.inf         # residual of a point no ball reaches
+
+
+def check_scallop(height: float, radius: float) -> None:
+    if not np.isfinite(height) or height <= 0:
+        raise InputError(f"the scallop height must be positive, got {height:g} mm", None,
+                         "give the largest residual you accept, e.g. 0.02 mm")
+    if height >= radius:
+        raise InputError(f"a scallop of {height:g} mm is not smaller than the ball radius "
+                         f"({radius:g} mm)", None, "ask for a scallop well below the ball radius")
+
+
+def flat_gap(radius: float, height: float) -> float:
+    """Exact pass spacing on a plane: h = R - sqrt(R^2 - (g/2)^2)."""
+    check_scallop(height, radius)
+    return 2.0 * float(np.sqrt(2.0 * radius * height - height ** 2))
+
+
+def gap(radius: float, height: float, curvature: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(gap, fits): pass spacing per point for the normal curvature across the path; `fits` is
+    False where the concavity is tighter than the ball (gap there: the flat gap, as a placeholder
+    for points the ball cannot reach anyway)."""
+    flat = flat_gap(radius, height)
+    k = np.asarray(curvature, dtype=np.float64)
+    denominator = 1.0 + radius * k
+    fits = denominator > 1e-6
+    g = np.full(k.shape, flat)
+    # Scaled so that k = 0 gives the exact flat gap.
+    g[fits] = flat / np.sqrt(denominator[fits])
+    return g, fits
+
+
+def scallop_of_gap(radius: float, g: np.ndarray, curvature: np.ndarray) -> np.ndarray:
+    """Equation 1 solved for h (the scallop passes g apart leave)."""
+    return np.asarray(g) ** 2 * (1.0 + radius * np.asarray(curvature)) / (8.0 * radius)
+
+
+@dataclass(frozen=True)
+class Residual:
+    heights: np.ndarray     # (k,) mm, NO_CUT where no ball reaches the point
+    points: np.ndarray      # (k, 3) the surface samples
+    target: float
+
+    @property
+    def cut(self) -> np.ndarray:
+        return np.isfinite(self.heights)
+
+    @property
+    def max_gouge(self) -> float:
+        return float(max(0.0, -self.heights[self.cut].min())) if self.cut.any() else 0.0
+
+    def share_within(self, factor: float = 1.1) -> float:
+        """Share of the samples whose residual is at most factor x the target (uncut counts as
+        above)."""
+        return float(np.mean(self.heights <= factor * self.target)) if len(self.heights) else 0.0
+
+    def stats(self) -> dict:
+        h = self.heights[self.cut]
+        if not len(h):
+            return {"samples": int(len(self.heights)), "cut_share": 0.0}
+        edges = np.array([0.0, 0.25, 0.5, 0.75, 1.0, 1.1, 1.25, 1.5, 2.0, np.inf]) * self.target
+        histogram, _ = np.histogram(np.clip(self.heights, 0.0, None), bins=edges)
+        return {"samples": int(len(self.heights)), "cut_share": float(self.cut.mean()),
+                "max": float(h.max()), "mean": float(np.clip(h, 0, None).mean()),
+                "p50": float(np.percentile(h, 50)), "p95": float(np.percentile(h, 95)),
+                "p99": float(np.percentile(h, 99)),
+                "within_1.1_target": self.share_within(1.1), "max_gouge": self.max_gouge,
+                "histogram_edges_mm": [float(e) for e in edges[:-1]] + ["inf"],
+                "histogram": histogram.tolist()}
+
+
+def segment_samples(starts: np.ndarray, ends: np.ndarray, spacing: float, centred: bool = False):
+    """(segment, fraction, point) of samples along segments starts[i] -> ends[i], at most
+    `spacing` apart: from each segment's start (fractions k / n), or centred in n equal pieces."""
+    steps = ends - starts
+    counts = np.maximum(1, np.ceil(np.linalg.norm(steps, axis=1) / spacing).astype(int))
+    owner = np.repeat(np.arange(len(steps)), counts)
+    first = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(int)
+    t = (np.arange(len(owner)) - first[owner] + (0.5 if centred else 0.0)) / counts[owner]
+    return owner, t, starts[owner] + t[:, None] * steps[owner]
+
+
+def densify(polyline: np.ndarray, spacing: float) -> np.ndarray:
+    """Points along a polyline at most `spacing` apart (its vertices included)."""
+    if len(polyline) < 2:
+        return polyline
+    return np.vstack([segment_samples(polyline[:-1], polyline[1:], spacing)[2], polyline[-1:]])
+
+
+def residual(points: np.ndarray, normals: np.ndarray, centres: np.ndarray, radius: float,
+             target: float, neighbours: int = 24, spacing: float = 0.05) -> Residual:
+    """Residual heights at surface samples left by a ball swept through `centres` (one cutting
+    run, or several runs stacked: the segments between runs must not be included)."""
+    return residual_of_runs(points, normals, [centres], radius, target, neighbours, spacing)
+
+
+def residual_of_runs(points, normals, runs, radius: float, target: float, neighbours: int = 24,
+                     spacing: float = 0.05) -> Residual:
+    points = np.asarray(points, dtype=np.float64)
+    normals = np.asarray(normals, dtype=np.float64)
+    swept = np.vstack([densify(np.asarray(run, dtype=np.float64), spacing) for run in runs if len(run)])
+    tree = cKDTree(swept)
+    k = min(neighbours, len(swept))
+    # The balls that matter are those nearest the ball that would touch the point exactly.
+    _, index = tree.query(points + radius * normals, k=k)
+    index = index.reshape(len(points), k)
+    d = swept[index] - points[:, None, :]
+    along = np.einsum("ijk,ik->ij", d, normals)
+    disc = radius ** 2 - np.einsum("ijk,ijk->ij", d, d) + along ** 2
+    low = np.where(disc >= 0, along - np.sqrt(np.maximum(disc, 0.0)), NO_CUT)
+    return Residual(low.min(axis=1), points, target)

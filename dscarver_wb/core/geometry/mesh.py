@@ -1,0 +1,129 @@
+"""The triangle-mesh type and its elementary geometry.
+
+A mesh is two arrays, as in libigl: vertices V (n, 3) float64 in millimetres and faces F (m, 3)
+int64 of vertex indices, counter-clockwise seen from outside. Functions take and return arrays;
+`TriMesh` only carries the pair (and where it came from) between stages.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import InputError
+
+
+@dataclass(frozen=True)
+class TriMesh:
+    vertices: np.ndarray
+    faces: np.ndarray
+    name: str = "mesh"
+    notes: tuple = field(default=())  # facts the reader established (e.g. STL welding), for reports
+
+    def __post_init__(self):
+        V = np.ascontiguousarray(self.vertices, dtype=np.float64)
+        F = np.ascontiguousarray(self.faces, dtype=np.int64)
+        if V.ndim != 2 or V.shape[1] != 3:
+            raise InputError(f"vertices must be an (n, 3) array, got shape {V.shape}", self.name,
+                             "pass one x, y, z row per vertex")
+        if F.ndim != 2 or F.shape[1] != 3:
+            raise InputError(f"faces must be an (m, 3) array of triangles, got shape {F.shape}",
+                             self.name, "triangulate polygons before building a TriMesh")
+        object.__setattr__(self, "vertices", V)
+        object.__setattr__(self, "faces", F)
+
+    @property
+    def n_vertices(self) -> int:
+        return len(self.vertices)
+
+    @property
+    def n_faces(self) -> int:
+        return len(self.faces)
+
+    def with_arrays(self, vertices=None, faces=None, note: str | None = None) -> "TriMesh":
+        notes = self.notes + ((note,) if note else ())
+        return TriMesh(self.vertices if vertices is None else vertices,
+                       self.faces if faces is None else faces, self.name, notes)
+
+
+def face_corners(V: np.ndarray, F: np.ndarray):
+    return V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+
+
+def face_cross(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """Unnormalised face normals: twice the area times the unit normal."""
+    a, b, c = face_corners(V, F)
+    return np.cross(b - a, c - a)
+
+
+def face_areas(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    return 0.5 * np.linalg.norm(face_cross(V, F), axis=1)
+
+
+def face_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """Unit normals; zero rows for degenerate faces rather than NaN."""
+    n = face_cross(V, F)
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    return np.divide(n, length, out=np.zeros_like(n), where=length > 0)
+
+
+def face_centroids(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    return V[F].mean(axis=1)
+
+
+def vertex_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """Area-weighted average of incident face normals, normalised."""
+    n = np.zeros_like(V)
+    cross = face_cross(V, F)
+    for k in range(3):
+        np.add.at(n, F[:, k], cross)
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    return np.divide(n, length, out=np.zeros_like(n), where=length > 0)
+
+
+def surface_area(V: np.ndarray, F: np.ndarray) -> float:
+    return float(face_areas(V, F).sum())
+
+
+def signed_volume(V: np.ndarray, F: np.ndarray) -> float:
+    """Enclosed volume by the divergence theorem; negative when faces point inward."""
+    a, b, c = face_corners(V, F)
+    centre = V.mean(axis=0) if len(V) else np.zeros(3)
+    return float(np.einsum("ij,ij->i", a - centre, np.cross(b - centre, c - centre)).sum() / 6.0)
+
+
+def bounding_box(V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    return V.min(axis=0), V.max(axis=0)
+
+
+def longest_side(V: np.ndarray) -> float:
+    lo, hi = bounding_box(V)
+    return float((hi - lo).max())
+
+
+def scaled_to(mesh: TriMesh, longest: float) -> TriMesh:
+    """Uniformly scale about the bounding-box minimum so the longest side is `longest` mm."""
+    if not longest > 0:
+        raise InputError(f"the target size must be positive, got {longest} mm", mesh.name,
+                         "give the longest side in millimetres, e.g. 60")
+    side = longest_side(mesh.vertices)
+    if side <= 0:
+        raise InputError("the mesh has no extent to scale", mesh.name, "check the file's vertices")
+    lo, _ = bounding_box(mesh.vertices)
+    factor = longest / side
+    return mesh.with_arrays(vertices=(mesh.vertices - lo) * factor + lo,
+                            note=f"scaled by {factor:.6g} to a longest side of {longest:g} mm")
+
+
+def edge_lengths(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """(m, 3) lengths of the edge opposite each corner."""
+    a, b, c = face_corners(V, F)
+    return np.stack([np.linalg.norm(c - b, axis=1), np.linalg.norm(a - c, axis=1),
+                     np.linalg.norm(b - a, axis=1)], axis=1)
+
+
+def barycentric_points(V: np.ndarray, F: np.ndarray, face_index: np.ndarray, bary: np.ndarray):
+    """Points on faces given by index and barycentric weights (k, 3)."""
+    a, b, c = face_corners(V, F[face_index])
+    return bary[:, :1] * a + bary[:, 1:2] * b + bary[:, 2:3] * c

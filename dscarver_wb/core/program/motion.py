@@ -1,0 +1,77 @@
+"""The moves of one finishing operation, in its program frame (tool axis +Z, X Y Z the tool tip).
+
+    at ClearanceHeight           G0 Z clearance (the table may turn only up here)
+    table                        G0 A C, when the program tilts the table
+    over the entry               G0 X Y, then G0 Z SafeHeight
+    first run                    G1 plunge to the entry at the vertical feed, the run at the
+                                 horizontal feed
+    each further run             G0 up to 2 mm above the height that clears the part along the
+                                 traverse (at least SafeHeight, at most ClearanceHeight), G0
+                                 across, G0 down to 2 mm above the run, G1 plunge, the run
+    leave                        G1 up to 2 mm above the last point (at least SafeHeight)
+
+The FreeCAD operation writes these moves as Path commands and the time estimate plans the same
+moves, so what is timed is what is cut.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+APPROACH_MM = 2.0       # how far above a run's entry the rapid descent stops
+RAPID, PLUNGE, CUT = "rapid", "plunge", "cut"   # G0; G1 at the vertical feed; G1 at the horizontal
+
+
+@dataclass(frozen=True)
+class Move:
+    """One straight move: its kind and the words it sets (X, Y, Z, A, C; None: unchanged)."""
+    kind: str
+    x: float | None = None
+    y: float | None = None
+    z: float | None = None
+    a: float | None = None
+    c: float | None = None
+
+    def words(self) -> dict:
+        return {k.upper(): v for k, v in (("x", self.x), ("y", self.y), ("z", self.z), ("a", self.a),
+                                           ("c", self.c)) if v is not None}
+
+
+def finishing_moves(runs, link_heights, clearance: float, safe: float, table=None,
+                    approach: float = APPROACH_MM) -> list[Move]:
+    """The moves of an operation cutting `runs` ((n, 3) tips, program frame) in order;
+    `link_heights[k]` is the tip height that clears the part between runs k and k + 1;
+    `table` = (A, C) degrees when the program positions the rotary axes."""
+    moves = [Move(RAPID, z=float(clearance))]
+    if table is not None:
+        moves.append(Move(RAPID, a=round(float(table[0]), 4), c=round(float(table[1]), 4)))
+    for k, run in enumerate(runs):
+        x0, y0, z0 = (float(v) for v in run[0])
+        if k == 0:
+            moves += [Move(RAPID, x=x0, y=y0), Move(RAPID, z=float(safe))]
+        else:
+            traverse = min(clearance, max(safe, float(link_heights[k - 1]) + approach))
+            moves += [Move(RAPID, z=traverse), Move(RAPID, x=x0, y=y0),
+                      Move(RAPID, z=min(traverse, z0 + approach))]
+        moves.append(Move(PLUNGE, z=z0))
+        moves += [Move(CUT, x=x, y=y, z=z) for x, y, z in np.asarray(run[1:], dtype=float).tolist()]
+    moves.append(Move(PLUNGE, z=max(safe, float(runs[-1][-1, 2]) + approach)))
+    return moves
+
+
+def polyline(moves: list[Move], start=None) -> tuple[np.ndarray, list[str]]:
+    """(points, kinds): the tip after each move that fixes X, Y and Z, and the kind of the move
+    that reached it; moves before the position is known (from `start`, default unknown) are left
+    out, as are rotary-only moves."""
+    position = np.full(3, np.nan) if start is None else np.asarray(start, dtype=float).copy()
+    points, kinds = [], []
+    for move in moves:
+        for i, value in enumerate((move.x, move.y, move.z)):
+            if value is not None:
+                position[i] = value
+        if not np.isnan(position).any() and (move.x is not None or move.y is not None or move.z is not None):
+            points.append(position.copy())
+            kinds.append(move.kind)
+    return np.array(points).reshape(-1, 3), kinds

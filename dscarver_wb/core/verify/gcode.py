@@ -1,0 +1,103 @@
+"""Reading back the programs FreeCAD's posts write: moves with their modal state.
+
+Enough of RS274 for what DSCarver emits and checks: G0/G1 (modal), absolute X Y Z A B C and F,
+comments in parentheses or after ';', line numbers, G17/G21/G54/G90-style words, M and T words.
+Anything else (arcs, relative moves, inches) is refused: a program we cannot read back we cannot
+check.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+
+AXES = ("X", "Y", "Z", "A", "B", "C")
+WORD = re.compile(r"([A-Za-z])\s*([-+]?(?:\d+\.?\d*|\.\d+))")
+ACCEPTED_G = {0, 1, 17, 21, 40, 43, 49, 54, 55, 56, 57, 58, 59, 80, 90, 98, 99}
+
+
+@dataclass(frozen=True)
+class Program:
+    motion: np.ndarray      # (k,) 0 rapid, 1 feed, per move
+    end: np.ndarray         # (k, 6) X Y Z A B C after each move (NaN: never set yet)
+    feed: np.ndarray        # (k,) mm/min in force during each move
+    line: np.ndarray        # (k,) source line number (1-based)
+
+    @property
+    def count(self) -> int:
+        return len(self.motion)
+
+    def start(self, k: int) -> np.ndarray:
+        return self.end[k - 1] if k > 0 else np.full(6, np.nan)
+
+    def rotary_changes(self) -> np.ndarray:
+        """(k,) bool: the move changes A, B or C."""
+        before = np.vstack([np.full((1, 6), np.nan), self.end[:-1]])[:, 3:]
+        after = self.end[:, 3:]
+        changed = ~np.isclose(before, after, equal_nan=True, atol=1e-9)
+        return changed.any(axis=1)
+
+    def run_moves(self) -> list[tuple[int, int]]:
+        """(first, stop) move indices of each maximal sequence of consecutive feed moves."""
+        feed = np.concatenate([[False], self.motion == 1, [False]])
+        edges = np.flatnonzero(np.diff(feed.astype(np.int8)))
+        return list(zip(edges[::2].tolist(), edges[1::2].tolist()))
+
+    def cutting_runs(self) -> list[np.ndarray]:
+        """Each run of feed moves as (n, 3) tip positions (the start of its first move included)."""
+        return [np.vstack([self.start(first)[:3], self.end[first:stop, :3]]) for first, stop in self.run_moves()]
+
+
+def _strip(line: str) -> str:
+    line = re.sub(r"\([^)]*\)", " ", line)
+    return line.split(";", 1)[0].strip()
+
+
+def parse(text: str) -> Program:
+    position = np.full(6, np.nan)
+    motion_mode, feed = None, np.nan
+    motion, ends, feeds, lines = [], [], [], []
+    for number, raw in enumerate(text.splitlines(), start=1):
+        line = _strip(raw)
+        if not line:
+            continue
+        words = WORD.findall(line)
+        leftover = WORD.sub("", line).strip()
+        if leftover:
+            raise InputError(f"cannot read '{raw.strip()}'", f"line {number}", "give a program of G0/G1 moves")
+        target = position.copy()
+        moved = False
+        for letter, value in words:
+            letter = letter.upper()
+            v = float(value)
+            if letter == "G":
+                code = int(round(v))
+                if v != code or code not in ACCEPTED_G:
+                    raise InputError(f"G{value} is not supported here", f"line {number}",
+                                     "only G0/G1 moves in absolute millimetres are checked")
+                if code in (0, 1):
+                    motion_mode = code
+            elif letter in AXES:
+                target[AXES.index(letter)] = v
+                moved = True
+            elif letter == "F":
+                feed = v
+            elif letter in "NMTSHDPLOQR":
+                continue
+            else:
+                raise InputError(f"the word {letter}{value} is not supported", f"line {number}",
+                                 "only G0/G1 moves in absolute millimetres are checked")
+        if moved:
+            if motion_mode is None:
+                raise InputError("a move before any G0 or G1", f"line {number}", "start moves with G0 or G1")
+            motion.append(motion_mode)
+            ends.append(target)
+            feeds.append(feed)
+            lines.append(number)
+            position = target
+    return Program(np.array(motion, dtype=np.int8), np.array(ends).reshape(-1, 6), np.array(feeds),
+                   np.array(lines))

@@ -1,0 +1,202 @@
+"""What DSCarver says to people: the text of reports and tables, shared by the command line, the
+task panels and the GUI commands (none of them formats a result of its own).
+
+Each function takes the summary a stage already made (plain dicts and numbers: `summary()` of
+the core results, the carve report) and returns text; nothing here computes geometry or imports
+FreeCAD. Setups and patches are numbered from 1, as the command line's --patch and the document
+objects' Patch property count them.
+"""
+
+from __future__ import annotations
+
+import os
+
+from .core.choices import letter_of
+
+
+def plural(count: int, noun: str) -> str:
+    """'1 setup', '2 setups', '3 patches'."""
+    if count == 1:
+        return f"{count} {noun}"
+    return f"{count} {noun}" + ("es" if noun.endswith(("ch", "sh", "s", "x")) else "s")
+
+
+def vector(v, digits: int = 3) -> str:
+    return "(" + ", ".join(f"{x:.{digits}f}" for x in v) + ")"
+
+
+# --- inspect
+
+def inspection(facts: dict, report) -> str:
+    """`dscarver inspect`'s report: the part's facts (core.geometry.inspection) and the
+    validation report's issues."""
+    lines = [f"{facts['name']}: {facts['vertices']} vertices, {facts['faces']} faces"]
+    for note in facts.get("notes", []):
+        lines.append(f"  note: {note}")
+    if "size" in facts:
+        s = facts["size"]
+        lines.append(f"  size            {s[0]:.2f} x {s[1]:.2f} x {s[2]:.2f} mm")
+        lines.append(f"  area            {facts['area']:.1f} mm^2")
+    if facts.get("volume") is not None:
+        lines.append(f"  volume          {facts['volume']:.1f} mm^3")
+    if "components" in facts:
+        lines.append(f"  components      {facts['components']}")
+    if facts.get("boundary_loops") is not None:
+        lines.append(f"  boundary loops  {facts['boundary_loops']}")
+    if facts.get("genus") is not None:
+        lines.append(f"  genus           {facts['genus']}")
+    if "edge_length" in facts:
+        e = facts["edge_length"]
+        lines.append(f"  edge length     {e['min']:.3f} / {e['mean']:.3f} / {e['max']:.3f} mm (min/mean/max)")
+    if "curvature" in facts:
+        c = facts["curvature"]
+        lines.append(f"  curvature       k1 max {c['k1_max']:.3f}, k2 min {c['k2_min']:.3f} 1/mm "
+                     f"(1st-99th percentile {c['k2_p1']:.3f} .. {c['k1_p99']:.3f}); convex positive")
+        radius = facts.get("tightest_concave_radius_p1")
+        lines.append("  concave radius  " + (f"{radius:.2f} mm at the 1st percentile (a ball of larger "
+                                             "radius cannot reach the tightest hollows)"
+                                             if radius else "none: the surface is convex"))
+    if facts.get("self_intersecting_pairs") is not None:
+        lines.append(f"  self-intersect  {facts['self_intersecting_pairs']} face pairs")
+    if report.ok and not report.warnings:
+        lines.append("validation: OK")
+    else:
+        lines.append(f"validation: {len(report.errors)} error(s), {len(report.warnings)} warning(s)")
+        lines += ["  " + issue.format() for issue in report.issues]
+    return "\n".join(lines)
+
+
+# --- accessibility and setups
+
+def timings(values: dict, total: bool = False) -> str:
+    text = ", ".join(f"{k} {v:.2f} s" for k, v in values.items())
+    return text + (f"; total {sum(values.values()):.2f} s" if total else "")
+
+
+def accessibility(summary: dict) -> str:
+    """The accessibility analysis (core.access.accessibility.Accessibility.summary() plus
+    'cutter_text')."""
+    lines = [f"{summary['model']}: accessibility for a {summary['cutter_text']}",
+             f"  cells           {summary['cells']} ({summary['counts']['probes']} probe points)",
+             f"  tool directions {summary['directions']} ({summary['direction_spacing_deg']:.1f} deg apart)",
+             f"  orientations    {summary['orientations']} ({summary['settings']['sampling']}), "
+             f"tilt limit {summary['settings']['tilt_limit']:g} deg, cone {summary['settings']['cone_angle']:g} deg",
+             f"  area            {summary['area']:.1f} mm^2, reached {summary['accessible_area']:.1f}, "
+             f"unreachable {summary['inaccessible_area']:.1f} ({summary['inaccessible_cells']} cells)",
+             f"  best single orientation reaches {summary['best_orientation_cells']} cells, up = "
+             + vector(summary["best_orientation"])]
+    if summary["ball_residual_area"] > 0:
+        lines.append(f"  ball leaves material (dents narrower than it) on {summary['ball_residual_area']:.1f} "
+                     f"mm^2 of reached cells")
+    for region in summary["inaccessible_regions"][:10]:
+        lines.append(f"  unreachable     {region['area']:7.1f} mm^2 at {vector(region['centre'], 1)}: "
+                     f"{region['reason']} ({region['cells']} cells)")
+    if len(summary["inaccessible_regions"]) > 10:
+        lines.append(f"  ... and {len(summary['inaccessible_regions']) - 10} smaller unreachable regions")
+    lines.append("  time            " + timings(summary["timings"], total=True)
+                 + f"; {summary['counts']['rays']:,} rays")
+    return "\n".join(lines)
+
+
+def setups(summary: dict) -> str:
+    """The setup decomposition (core.setups.decomposition.Decomposition.summary()); setups and
+    patches numbered from 1."""
+    exact = summary["exact_setups"]
+    lines = [f"{summary['model']}: {plural(summary['setups'], 'setup')}, {plural(summary['patches'], 'patch')} "
+             f"(greedy cover {plural(summary['greedy_setups'], 'setup')}"
+             + (f", exact {exact}{' proven minimal' if summary['proven_minimum'] else ''}" if exact else "") + ")"]
+    for k, setup in enumerate(summary["setup_list"]):
+        lines.append(f"  setup {k + 1}: part's {vector(setup['up'])} up; patches "
+                     + ", ".join(str(p + 1) for p in setup["patches"]))
+    lines.append("  patch  setup   cells   area mm^2   A deg    C deg   axis (part frame)")
+    for k, p in enumerate(summary["patch_list"]):
+        lines.append(f"  {k + 1:5d}  {p['setup'] + 1:5d}  {p['cells']:6d}  {p['area']:10.1f}  {p['a_deg']:6.1f}  "
+                     f"{p['c_deg']:7.1f}   {vector(p['axis'])}")
+    lines.append(f"  unreachable {summary['inaccessible_area']:.1f} mm^2; unfinished specks "
+                 f"{summary['unassigned_area']:.1f} mm^2")
+    tried = "; ".join(f"{t['patches']} patches" for t in summary["solutions_tried"])
+    lines.append(f"  covers tried: {tried}")
+    lines.append("  time            " + timings(summary["timings"]))
+    return "\n".join(lines)
+
+
+# --- carve and measure
+
+def carve(report: dict, out_dir: str, written: list) -> str:
+    """What `dscarver carve` and `dscarver finish` made (the carve report) and the files written."""
+    lines = [f"{report['model']}: {plural(report['setups'], 'program')}, {plural(report['patches'], 'patch')}, "
+             f"{plural(report['cutting_runs'], 'cutting run')}, {report['path_length_mm']:.0f} mm of path"]
+    for patch in report["patch_list"]:
+        lines.append(f"  {patch['job']:8s} {patch['name']:28s} {patch['area_mm2']:8.1f} mm^2  "
+                     f"{patch['path_length_mm']:8.1f} mm  runs {patch['cutting_runs']}  "
+                     f"lifted {patch['lifted_area_mm2']:.1f} mm^2  unmachinable {patch['unmachinable_area_mm2']:.1f} mm^2")
+    lines.append("  time    " + ", ".join(f"{k[:-2]} {v:.1f} s" for k, v in report["timings_s"].items()))
+    lines += [f"  wrote {os.path.join(out_dir, name)}" for name in written]
+    return "\n".join(lines)
+
+
+def carve_in_document(part_label: str, setup_count: int, ops: list, jobs: list) -> str:
+    """The GUI's Carve command: what it added to the document (ops: (runs, path mm) per op)."""
+    return (f"DSCarver carve: {part_label}: {plural(setup_count, 'setup')}, {plural(len(ops), 'patch')}, "
+            f"{plural(sum(runs for runs, _ in ops), 'cutting run')}, "
+            f"{sum(length for _, length in ops) / 1000.0:.2f} m of path in " + ", ".join(jobs))
+
+
+def measurement(model: str, summary: dict) -> str:
+    """`dscarver measure`: per program and over the whole part (core.verify.measurement.CarveCheck)."""
+    lines = [f"{model}: {plural(len(summary['programs']), 'program')}, target {summary['target_mm']:g} mm",
+             f"  {'program':28s} {'runs':>5s} {'sharp':>6s} {'path m':>7s} {'time s':>7s} {'gouge mm':>9s}"]
+    for row in summary["programs"]:
+        lines.append(f"  {row['program']:28s} {row['segments']:5d} {100 * row['sharp_turns']:5.1f}% "
+                     f"{row['path_length_mm'] / 1000:7.2f} {row['time_s']:7.0f} {row['gouge_mm']:9.4f}")
+    lines.append(f"  whole part: {100 * summary['within_1.1_target']:.1f}% within 1.1 x target, "
+                 f"{100 * summary['cut_share']:.1f}% reached; scallop max {summary['scallop_max_mm']:.3f}, "
+                 f"mean {summary['scallop_mean_mm']:.4f}, p99 {summary['scallop_p99_mm']:.4f} mm; "
+                 f"gouge {summary['gouge_mm']:.4f} mm; {summary['time_s'] / 60:.1f} min in all")
+    return "\n".join(lines)
+
+
+# --- comparison of patterns (the paper's Table 2)
+
+# (key in a Measurement row, short title, long title, format of the value)
+COMPARE_COLUMNS = [("segments", "segments", "segments", "{:d}"),
+                   ("sharp_turns", "sharp %", "sharp turns", "{:.1%}"),
+                   ("path_length_m", "path m", "path m", "{:.2f}"),
+                   ("time_s", "time s", "time s", "{:.0f}"),
+                   ("scallop_max_mm", "max mm", "scallop max mm", "{:.3f}"),
+                   ("scallop_mean_mm", "mean mm", "scallop mean mm", "{:.4f}"),
+                   ("within_1.1_target", "<=1.1h", "within 1.1 x target", "{:.1%}"),
+                   ("gouge_mm", "gouge", "gouge mm", "{:.4f}")]
+
+
+def compare_cells(row: dict) -> list[str]:
+    """A pattern's measured row as the formatted values of COMPARE_COLUMNS."""
+    row = row | {"path_length_m": row["path_length_mm"] / 1000.0}
+    return [fmt.format(row[key]) for key, _, _, fmt in COMPARE_COLUMNS]
+
+
+def comparison(tables: list[dict], machine) -> str:
+    """`dscarver compare`: the Table 2 line of every patch, then each pattern's measurements."""
+    lines = []
+    patterns = list(tables[0]["patterns"])
+    letters = [letter_of(p) for p in patterns]
+    head = (f"{'patch':>26s} " + " ".join(f"#sg{x:1s}" for x in letters) + " "
+            + " ".join(f"%tn{x:1s}" for x in letters) + " "
+            + " ".join(f"{'t_' + x:>6s}" for x in letters))
+    lines.append(head)
+    for t in tables:
+        rows = t["patterns"]
+        lines.append(f"{t['patch'][-26:]:>26s} " + " ".join(f"{rows[p]['segments']:4d}" for p in patterns) + " "
+                     + " ".join(f"{100 * rows[p]['sharp_turns']:3.1f}%" for p in patterns) + " "
+                     + " ".join(f"{rows[p]['time_s']:6.0f}" for p in patterns))
+    lines.append("")
+    for t in tables:
+        lines.append(f"{t['patch']}: {t['area_mm2']:.0f} mm^2, tool axis {vector(t['axis'])}, "
+                     f"target {t['target_mm']:g} mm")
+        lines.append(f"  {'pattern':8s} " + " ".join(f"{short:>8s}" for _, short, _, _ in COMPARE_COLUMNS))
+        for p, row in t["patterns"].items():
+            lines.append(f"  {p:8s} " + " ".join(f"{cell:>8s}" for cell in compare_cells(row)))
+    lines.append(f"time: planner with {machine.acceleration:g} mm/s^2 per axis, junction deviation "
+                 f"{machine.junction_deviation:g} mm, feed {machine.feed:g} mm/min, rapids {machine.rapid:g} mm/min; "
+                 "sharp: share of 50,000 path points whose 0.2 mm circle the path splits below 30%")
+    return "\n".join(lines)
