@@ -5,12 +5,14 @@ import FreeCADGui
 class DSCarverWorkbench(FreeCADGui.Workbench):
     # FreeCAD executes this file with separate globals and locals, so a class body cannot see
     # module-level names: import what it needs right here.
+    from FreeCAD import Qt
+
     from dscarver_wb.environment import resource
 
-    MenuText = "DSCarver"
-    ToolTip = "Setup decomposition and iso-scallop Fermat-spiral finishing for 3+2-axis CNC"
+    MenuText = Qt.translate("Workbench", "DSCarver")
+    ToolTip = Qt.translate("Workbench", "Setup decomposition and iso-scallop Fermat-spiral finishing for 3+2-axis CNC")
     Icon = resource("icons", "dscarver.svg")
-    del resource
+    del resource, Qt
 
     def Initialize(self):
         from commands import COMMAND_NAMES, register

@@ -16,7 +16,7 @@ APT_PACKAGES := freecad-python3 python3-numpy python3-scipy python3-matplotlib l
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 DEMO_OUT := $(CURDIR)/out/demo
 
-.PHONY: setup apt venv test test-pytest test-freecad demo clean
+.PHONY: setup apt venv test test-quick test-pytest test-freecad demo clean
 
 setup: apt venv
 	@$(PY) -m dscarver_wb.install
@@ -47,6 +47,10 @@ test: setup test-pytest test-freecad
 
 test-pytest: setup
 	$(PY) -m pytest -q tests
+
+# The quick loop while developing: everything but the GUI, whole carves and FreeCAD chains.
+test-quick: setup
+	$(PY) -m pytest -q -m "not slow" tests
 
 # FreeCAD's own runner, in FreeCAD's own interpreter, started outside the venv as a user would.
 test-freecad: setup

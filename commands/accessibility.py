@@ -5,6 +5,7 @@ import FreeCAD
 import FreeCADGui
 
 from dscarver_wb.environment import resource
+from dscarver_wb.gui import QT_TRANSLATE_NOOP
 
 from .selection import selected_part
 
@@ -18,10 +19,12 @@ def open_new(obj) -> None:
 class AnalyseAccessibility:
     def GetResources(self):
         return {"Pixmap": resource("icons", "accessibility.svg"),
-                "MenuText": "Accessibility analysis",
-                "ToolTip": "Which surface cells a ball-end cutter reaches, and from which object "
-                           "orientations; colours the part by reach and shows the Gaussian-sphere "
-                           "map. Select one mesh or Part shape"}
+                "MenuText": QT_TRANSLATE_NOOP("DSCarver_Accessibility", "Accessibility analysis"),
+                "ToolTip": QT_TRANSLATE_NOOP(
+                    "DSCarver_Accessibility",
+                    "Which surface cells a ball-end cutter reaches, and from which object orientations; "
+                    "colours the part by reach and shows the Gaussian-sphere map. Select one mesh or Part "
+                    "shape")}
 
     def IsActive(self):
         return FreeCAD.ActiveDocument is not None and selected_part() is not None

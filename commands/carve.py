@@ -5,6 +5,7 @@ setup with its tool controller and a finishing operation per patch, in this docu
 import FreeCAD
 
 from dscarver_wb.environment import resource
+from dscarver_wb.gui import QT_TRANSLATE_NOOP
 
 from .selection import selected_part
 
@@ -12,9 +13,11 @@ from .selection import selected_part
 class Carve:
     def GetResources(self):
         return {"Pixmap": resource("icons", "carve.svg"),
-                "MenuText": "Carve",
-                "ToolTip": "Accessibility, setups and one CAM Job per setup with its Fermat-spiral "
-                           "finishing operations, in one step. Select one mesh or Part shape"}
+                "MenuText": QT_TRANSLATE_NOOP("DSCarver_Carve", "Carve"),
+                "ToolTip": QT_TRANSLATE_NOOP(
+                    "DSCarver_Carve",
+                    "Accessibility, setups and one CAM Job per setup with its Fermat-spiral finishing "
+                    "operations, in one step. Select one mesh or Part shape")}
 
     def IsActive(self):
         return FreeCAD.ActiveDocument is not None and selected_part() is not None

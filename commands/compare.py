@@ -5,6 +5,7 @@ import FreeCAD
 import FreeCADGui
 
 from dscarver_wb.environment import resource
+from dscarver_wb.gui import QT_TRANSLATE_NOOP
 
 from .selection import selected_setups
 
@@ -12,10 +13,12 @@ from .selection import selected_setups
 class ComparePatterns:
     def GetResources(self):
         return {"Pixmap": resource("icons", "compare.svg"),
-                "MenuText": "Compare patterns",
-                "ToolTip": "Zigzag, contour-parallel and Fermat-spiral finishing of one patch, measured "
-                           "alike: segments, sharp turns, machining time, scallop map. Select a "
-                           "DSCarver Setups object or a finishing operation of one of its patches"}
+                "MenuText": QT_TRANSLATE_NOOP("DSCarver_Compare", "Compare patterns"),
+                "ToolTip": QT_TRANSLATE_NOOP(
+                    "DSCarver_Compare",
+                    "Zigzag, contour-parallel and Fermat-spiral finishing of one patch, measured alike: "
+                    "segments, sharp turns, machining time, scallop map. Select a DSCarver Setups object "
+                    "or a finishing operation of one of its patches")}
 
     def IsActive(self):
         return FreeCAD.ActiveDocument is not None and selected_setups()[0] is not None

@@ -7,6 +7,7 @@ import FreeCAD
 import FreeCADGui
 
 from dscarver_wb.environment import resource
+from dscarver_wb.gui import QT_TRANSLATE_NOOP
 
 from .selection import selected_setups, selected_surface
 
@@ -14,11 +15,13 @@ from .selection import selected_setups, selected_surface
 class FermatFinish:
     def GetResources(self):
         return {"Pixmap": resource("icons", "fermat.svg"),
-                "MenuText": "Fermat finish",
-                "ToolTip": "Iso-scallop Fermat-spiral finishing operations: select a DSCarver Setups "
-                           "object (one operation per patch, in the Job of its setup), or a surface "
-                           "(mesh, Part shape or faces) together with its CAM Job (the Job may be "
-                           "left out when the document has only one)"}
+                "MenuText": QT_TRANSLATE_NOOP("DSCarver_FermatFinish", "Fermat finish"),
+                "ToolTip": QT_TRANSLATE_NOOP(
+                    "DSCarver_FermatFinish",
+                    "Iso-scallop Fermat-spiral finishing operations: select a DSCarver Setups object (one "
+                    "operation per patch, in the Job of its setup), or a surface (mesh, Part shape or "
+                    "faces) together with its CAM Job (the Job may be left out when the document has only "
+                    "one)")}
 
     def IsActive(self):
         if FreeCAD.ActiveDocument is None:

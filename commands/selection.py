@@ -3,13 +3,12 @@
 import FreeCAD
 import FreeCADGui
 
-
-def _proxy_name(obj) -> str:
-    return type(getattr(obj, "Proxy", None)).__name__
+from dscarver_wb.app.feature import kind
+from dscarver_wb.app.pathcompat import is_job
 
 
 def is_dscarver(obj) -> bool:
-    return _proxy_name(obj) in ("AccessibilityFeature", "SetupsFeature", "ObjectFermatFinish")
+    return kind(obj) is not None
 
 
 def has_surface(obj) -> bool:
@@ -34,7 +33,7 @@ def selected_part():
 def selected_analysis():
     """The one selected DSCarver Accessibility object, else None."""
     selection = FreeCADGui.Selection.getSelection()
-    if len(selection) == 1 and _proxy_name(selection[0]) == "AccessibilityFeature":
+    if len(selection) == 1 and kind(selection[0]) == "Accessibility":
         return selection[0]
     return None
 
@@ -46,15 +45,15 @@ def selected_setups():
     if len(selection) != 1:
         return None, None
     obj = selection[0]
-    if _proxy_name(obj) == "SetupsFeature":
+    if kind(obj) == "Setups":
         return (obj, None) if obj.PatchCount > 0 and "Invalid" not in obj.State else (None, None)
-    if _proxy_name(obj) == "ObjectFermatFinish" and obj.Setups is not None and obj.Surface is None:
+    if kind(obj) == "FermatFinish" and obj.Setups is not None and obj.Surface is None:
         return obj.Setups, obj.Patch
     return None, None
 
 
 def jobs(document) -> list:
-    return [o for o in document.Objects if hasattr(o, "Operations") and hasattr(o, "Tools")]
+    return [o for o in document.Objects if is_job(o)]
 
 
 def selected_surface():

@@ -5,6 +5,7 @@ import FreeCAD
 import FreeCADGui
 
 from dscarver_wb.environment import resource
+from dscarver_wb.gui import QT_TRANSLATE_NOOP
 
 from .accessibility import open_new
 from .selection import selected_analysis
@@ -13,10 +14,12 @@ from .selection import selected_analysis
 class DecomposeSetups:
     def GetResources(self):
         return {"Pixmap": resource("icons", "setups.svg"),
-                "MenuText": "Setup decomposition",
-                "ToolTip": "The fewest fixture setups and their machinable patches, each with its "
-                           "tool axis; colours the part by patch or setup and shows each setup's "
-                           "frame. Select one DSCarver Accessibility analysis"}
+                "MenuText": QT_TRANSLATE_NOOP("DSCarver_Setups", "Setup decomposition"),
+                "ToolTip": QT_TRANSLATE_NOOP(
+                    "DSCarver_Setups",
+                    "The fewest fixture setups and their machinable patches, each with its tool axis; "
+                    "colours the part by patch or setup and shows each setup's frame. Select one DSCarver "
+                    "Accessibility analysis")}
 
     def IsActive(self):
         return FreeCAD.ActiveDocument is not None and selected_analysis() is not None

@@ -22,119 +22,52 @@
     dscarver measure SHEET.json MESH [--scale-to MM] [--rapid 3000] [--acceleration 200]
                         [--junction-deviation 0.01] [--sample-spacing 0.1] [--json]
 
-Exit status: 0 valid, 1 the mesh fails validation, 2 the input cannot be used at all.
-Errors are one line on stderr, never a traceback.
+Exit status: 0 done; 1 the mesh fails validation; 2 the input or an option cannot be used;
+3 (carve, finish) the programs leave more than --max-unfinished percent of the part with no path;
+4 the results could not be written (a full disk): the previous result is unchanged; 130 / 143
+interrupted by SIGINT (Ctrl-C) / SIGTERM: nothing was written. Errors are one line on stderr,
+never a traceback.
+
+A leaf: nothing imports this module. It drives the same document objects as the GUI, takes its
+defaults and choices from the core settings and vocabularies (core.choices), and its text from
+dscarver_wb.report.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 
 import numpy as np
 
-from .core.errors import DSCarverError, InputError
-from .core.finish.finishing import PATTERNS
+from . import report
+from .app import progress
+from .app.partmesh import load_part
+from .core.access.accessibility import AccessibilitySettings
+from .core.access.cutter import Cutter
+from .core.choices import KINEMATICS, PATTERNS, POSTS, SAMPLINGS, SOLVERS, ZIGZAG_STEPOVERS
+from .core.errors import DSCarverError, InputError, Interrupted
+from .core.finish.finishing import FinishSettings
 from .core.geometry import meshio, validation
-from .core.geometry.curvature import principal_curvatures
-from .core.geometry.mesh import edge_lengths, scaled_to
-from .core.geometry.topology import boundary_loops
+from .core.geometry.inspection import part_facts
+from .core.geometry.mesh import scaled_to
+from .core.program.settings import ProgramSettings
 from .core.samples import models as sample_models
+from .core.setups.decomposition import DecompositionSettings
 from .core.verify.planner import Machine
+from .results import ResultFolder, WriteError, check_file_target, replaced_file
 
-
-def load_input(path: str, object_name: str | None = None):
-    if path.lower().endswith(".fcstd"):
-        return _load_from_document(path, object_name)
-    if object_name:
-        raise InputError("--object only applies to FreeCAD documents (.FCStd)", path,
-                         "drop --object, or give a .FCStd file")
-    return meshio.read_mesh(path)
-
-
-def _load_from_document(path: str, object_name: str | None):
-    if not os.path.isfile(path):
-        raise InputError("the document does not exist", path, "check the path")
-    import FreeCAD
-
-    from .app.partmesh import mesh_from_object
-
-    document = FreeCAD.openDocument(os.path.abspath(path))
-    try:
-        if object_name is None:
-            raise InputError("a document holds many objects; name the part", path,
-                             "add --object NAME (one of: " + ", ".join(o.Name for o in document.Objects) + ")")
-        obj = document.getObject(object_name) or next(iter(document.getObjectsByLabel(object_name)), None)
-        if obj is None:
-            raise InputError(f"no object named '{object_name}'", path,
-                             "choose one of: " + ", ".join(o.Name for o in document.Objects))
-        return mesh_from_object(obj)
-    finally:
-        FreeCAD.closeDocument(document.Name)
-
-
-def inspect_facts(mesh, report) -> dict:
-    """The validation report's facts plus curvature and edge statistics where they are defined."""
-    facts = dict(report.facts)
-    facts["name"] = mesh.name
-    facts["notes"] = list(mesh.notes)
-    if "nonfinite" in report.codes() or "degenerate" in report.codes():
-        return facts
-    lengths = edge_lengths(mesh.vertices, mesh.faces)
-    facts["edge_length"] = {"min": float(lengths.min()), "mean": float(lengths.mean()),
-                            "max": float(lengths.max())}
-    curvature = principal_curvatures(mesh.vertices, mesh.faces)
-    k1, k2 = curvature.k1, curvature.k2
-    facts["curvature"] = {"k1_max": float(k1.max()), "k2_min": float(k2.min()),
-                          "k1_p99": float(np.percentile(k1, 99)), "k2_p1": float(np.percentile(k2, 1))}
-    concave = -np.percentile(k2, 1)
-    facts["tightest_concave_radius_p1"] = float(1.0 / concave) if concave > 0 else None
-    if report.facts.get("boundary_loops"):
-        facts["boundary_loop_lengths"] = [len(loop) for loop in boundary_loops(mesh.vertices, mesh.faces)]
-    return facts
-
-
-def format_report(facts: dict, report) -> str:
-    lines = [f"{facts['name']}: {facts['vertices']} vertices, {facts['faces']} faces"]
-    for note in facts.get("notes", []):
-        lines.append(f"  note: {note}")
-    if "size" in facts:
-        s = facts["size"]
-        lines.append(f"  size            {s[0]:.2f} x {s[1]:.2f} x {s[2]:.2f} mm")
-        lines.append(f"  area            {facts['area']:.1f} mm^2")
-    if facts.get("volume") is not None:
-        lines.append(f"  volume          {facts['volume']:.1f} mm^3")
-    if "components" in facts:
-        lines.append(f"  components      {facts['components']}")
-    if facts.get("boundary_loops") is not None:
-        lines.append(f"  boundary loops  {facts['boundary_loops']}")
-    if facts.get("genus") is not None:
-        lines.append(f"  genus           {facts['genus']}")
-    if "edge_length" in facts:
-        e = facts["edge_length"]
-        lines.append(f"  edge length     {e['min']:.3f} / {e['mean']:.3f} / {e['max']:.3f} mm (min/mean/max)")
-    if "curvature" in facts:
-        c = facts["curvature"]
-        lines.append(f"  curvature       k1 max {c['k1_max']:.3f}, k2 min {c['k2_min']:.3f} 1/mm "
-                     f"(1st-99th percentile {c['k2_p1']:.3f} .. {c['k1_p99']:.3f}); convex positive")
-        radius = facts.get("tightest_concave_radius_p1")
-        lines.append("  concave radius  " + (f"{radius:.2f} mm at the 1st percentile (a ball of larger "
-                                             "radius cannot reach the tightest hollows)"
-                                             if radius else "none: the surface is convex"))
-    if facts.get("self_intersecting_pairs") is not None:
-        lines.append(f"  self-intersect  {facts['self_intersecting_pairs']} face pairs")
-    if report.ok and not report.warnings:
-        lines.append("validation: OK")
-    else:
-        lines.append(f"validation: {len(report.errors)} error(s), {len(report.warnings)} warning(s)")
-        lines += ["  " + issue.format() for issue in report.issues]
-    return "\n".join(lines)
+EXIT_INVALID_MESH, EXIT_UNUSABLE, EXIT_UNFINISHED, EXIT_NOT_WRITTEN = 1, 2, 3, 4
+# The defaults every option below shows and uses.
+CUTTER, ACCESS, SETUPS, FINISH, PROGRAM, MACHINE = (Cutter(), AccessibilitySettings(), DecompositionSettings(),
+                                                    FinishSettings(), ProgramSettings(), Machine())
 
 
 def cmd_inspect(args) -> int:
-    mesh = load_input(args.mesh, args.object)
+    mesh = load_part(args.mesh, args.object)
     if args.scale_to is not None:
         mesh = scaled_to(mesh, args.scale_to)
     if args.repair:
@@ -143,19 +76,21 @@ def cmd_inspect(args) -> int:
         for change in result.changes or ["nothing needed repair"]:
             print(f"repair: {change}")
     if args.write:
-        meshio.write_mesh(args.write, mesh)
+        check_file_target(args.write, "--write")
+        with replaced_file(args.write) as temporary:
+            meshio.write_mesh(temporary, mesh)
         print(f"wrote {args.write}")
-    report = validation.validate(mesh, closed=not args.open)
-    facts = inspect_facts(mesh, report)
+    checked = validation.validate(mesh, closed=not args.open)
+    facts = part_facts(mesh, checked)
     if args.json:
         facts["issues"] = [{"code": i.code, "severity": i.severity, "message": i.message,
-                            "where": i.where, "fix": i.fix, "count": i.count} for i in report.issues]
-        facts["ok"] = report.ok
+                            "where": i.where, "fix": i.fix, "count": i.count} for i in checked.issues]
+        facts["ok"] = checked.ok
         print(json.dumps(facts, indent=2))
     else:
-        print(format_report(facts, report))
-    if not report.ok:
-        first = report.errors[0]
+        print(report.inspection(facts, checked))
+    if not checked.ok:
+        first = checked.errors[0]
         print(f"dscarver: error: {first.message} ({first.where}). What to do: {first.fix}", file=sys.stderr)
         return 1
     return 0
@@ -169,7 +104,9 @@ def cmd_sample_model(args) -> int:
     if not args.out:
         raise InputError("no output file given", None, "dscarver sample-model NAME OUT.stl")
     mesh = sample_models.sample_model(args.name)
-    meshio.write_mesh(args.out, mesh)
+    check_file_target(args.out, "OUT")
+    with replaced_file(args.out) as temporary:
+        meshio.write_mesh(temporary, mesh)
     print(f"wrote {args.out}: {mesh.name}, {mesh.n_vertices} vertices, {mesh.n_faces} faces")
     return 0
 
@@ -185,45 +122,23 @@ def _progress_printer(stream=sys.stderr):
     return show
 
 
-def format_accessibility(summary: dict) -> str:
-    t = summary["timings"]
-    lines = [f"{summary['model']}: accessibility for a {summary['cutter_text']}",
-             f"  cells           {summary['cells']} ({summary['counts']['probes']} probe points)",
-             f"  tool directions {summary['directions']} ({summary['direction_spacing_deg']:.1f} deg apart)",
-             f"  orientations    {summary['orientations']} ({summary['settings']['sampling']}), "
-             f"tilt limit {summary['settings']['tilt_limit']:g} deg, cone {summary['settings']['cone_angle']:g} deg",
-             f"  area            {summary['area']:.1f} mm^2, reached {summary['accessible_area']:.1f}, "
-             f"unreachable {summary['inaccessible_area']:.1f} ({summary['inaccessible_cells']} cells)",
-             f"  best single orientation reaches {summary['best_orientation_cells']} cells, up = "
-             + "(" + ", ".join(f"{v:.3f}" for v in summary["best_orientation"]) + ")"]
-    if summary["ball_residual_area"] > 0:
-        lines.append(f"  ball leaves material (dents narrower than it) on {summary['ball_residual_area']:.1f} "
-                     f"mm^2 of reached cells")
-    for region in summary["inaccessible_regions"][:10]:
-        c = region["centre"]
-        lines.append(f"  unreachable     {region['area']:7.1f} mm^2 at ({c[0]:.1f}, {c[1]:.1f}, {c[2]:.1f}): "
-                     f"{region['reason']} ({region['cells']} cells)")
-    if len(summary["inaccessible_regions"]) > 10:
-        lines.append(f"  ... and {len(summary['inaccessible_regions']) - 10} smaller unreachable regions")
-    lines.append("  time            " + ", ".join(f"{k} {v:.2f} s" for k, v in t.items())
-                 + f"; total {sum(t.values()):.2f} s; {summary['counts']['rays']:,} rays")
-    return "\n".join(lines)
-
-
 def _analysis_document(args):
     """A new document with the part and a recomputed DSCarver Accessibility object for `args`."""
     import FreeCAD
 
+    if hasattr(args, "save"):
+        _check_report_targets(args)
     from .app import accessibility
     from .app.partmesh import mesh_to_feature
 
-    mesh = load_input(args.mesh, args.object)
+    mesh = load_part(args.mesh, args.object)
     if args.scale_to is not None:
         mesh = scaled_to(mesh, args.scale_to)
+    cutter = Cutter.ball_end(args.ball_diameter, flute_length=args.flute_length, shank_diameter=args.shank_diameter)
     document = FreeCAD.newDocument("DSCarver")
     part = mesh_to_feature(document, mesh, "Part")
-    values = dict(BallDiameter=args.ball_diameter, FluteLength=args.flute_length or 2.0 * args.ball_diameter,
-                  ShankDiameter=args.shank_diameter or args.ball_diameter, **_analysis_values(args))
+    values = dict(BallDiameter=cutter.diameter, FluteLength=cutter.flute_length,
+                  ShankDiameter=cutter.shank_diameter, **_analysis_values(args))
     return document, accessibility.create(document, part, **values)
 
 
@@ -231,7 +146,7 @@ def _analysis_values(args) -> dict:
     """Accessibility properties from the command line, apart from the cutter's sizes."""
     return dict(Stickout=args.stickout, HolderDiameter=args.holder_diameter, HolderLength=args.holder_length,
                 CellCount=args.cells, DirectionCount=args.directions,
-                OrientationCount=args.orientations, OrientationSampling=args.sampling.capitalize(),
+                OrientationCount=args.orientations, OrientationSampling=SAMPLINGS.prop(args.sampling),
                 Seed=args.seed, ConeAngle=args.cone, TiltLimit=args.tilt, OpenSurface=args.open)
 
 
@@ -241,15 +156,23 @@ def _recompute(document, *objects) -> None:
     recompute(document, objects, _progress_printer())
 
 
+def _check_report_targets(args) -> None:
+    """--png and --save must be writable before anything is computed."""
+    if args.png:
+        check_file_target(args.png, "--png")
+    if args.save:
+        check_file_target(args.save, "--save")
+
+
 def _finish(document, args, picture, summary: dict, text: str) -> int:
     if args.png:
-        picture(args.png)
+        with replaced_file(args.png) as temporary:
+            picture(temporary)
         print(f"wrote {args.png}", file=sys.stderr)
     if args.save:
-        target = os.path.abspath(args.save)
-        if os.path.exists(target):
-            os.remove(target)  # replaced, as asked: no FreeCAD backup copy (.FCStd1) beside it
-        document.saveAs(target)
+        # Replaced in one step, as asked: no FreeCAD backup copy (.FCStd1) beside it.
+        with replaced_file(args.save) as temporary:
+            document.saveAs(temporary)
         print(f"wrote {args.save}", file=sys.stderr)
     print(json.dumps(summary, indent=2) if args.json else text)
     return 0
@@ -266,33 +189,9 @@ def cmd_accessibility(args) -> int:
         result = obj.Proxy.result(obj)
         summary = result.summary() | {"cutter_text": result.cutter.describe()}
         return _finish(document, args, lambda path: pictures.accessibility_figure(result, path), summary,
-                       format_accessibility(summary))
+                       report.accessibility(summary))
     finally:
         FreeCAD.closeDocument(document.Name)
-
-
-def format_setups(summary: dict) -> str:
-    exact = summary["exact_setups"]
-    def count(n, noun):
-        return f"{n} {noun}" + ("" if n == 1 else "es" if noun.endswith("h") else "s")
-
-    lines = [f"{summary['model']}: {count(summary['setups'], 'setup')}, {count(summary['patches'], 'patch')} "
-             f"(greedy cover {count(summary['greedy_setups'], 'setup')}"
-             + (f", exact {exact}{' proven minimal' if summary['proven_minimum'] else ''}" if exact else "") + ")"]
-    for k, setup in enumerate(summary["setup_list"]):
-        up = ", ".join(f"{v:.3f}" for v in setup["up"])
-        lines.append(f"  setup {k}: part's ({up}) up; patches {', '.join(map(str, setup['patches']))}")
-    lines.append("  patch  setup   cells   area mm^2   A deg    C deg   axis (part frame)")
-    for k, p in enumerate(summary["patch_list"]):
-        axis = ", ".join(f"{v:.3f}" for v in p["axis"])
-        lines.append(f"  {k:5d}  {p['setup']:5d}  {p['cells']:6d}  {p['area']:10.1f}  {p['a_deg']:6.1f}  "
-                     f"{p['c_deg']:7.1f}   ({axis})")
-    lines.append(f"  unreachable {summary['inaccessible_area']:.1f} mm^2; unfinished specks "
-                 f"{summary['unassigned_area']:.1f} mm^2")
-    tried = "; ".join(f"{t['patches']} patches" for t in summary["solutions_tried"])
-    lines.append(f"  covers tried: {tried}")
-    lines.append("  time            " + ", ".join(f"{k} {v:.2f} s" for k, v in summary["timings"].items()))
-    return "\n".join(lines)
 
 
 def cmd_setups(args) -> int:
@@ -310,7 +209,7 @@ def cmd_setups(args) -> int:
         summary["timings"] = {"accessibility": sum(analysis.Proxy.result(analysis).timings.values()),
                               **summary["timings"]}
         return _finish(document, args, lambda path: pictures.setups_figure(result, path), summary,
-                       format_setups(summary))
+                       report.setups(summary))
     finally:
         FreeCAD.closeDocument(document.Name)
 
@@ -320,44 +219,46 @@ def _carve_options(args):
 
     finish = {"HeatIterations": args.heat_iterations, "RefineIterations": args.refine_iterations,
               "PointSpacing": args.point_spacing}
-    finish["ZigZagStepover"] = args.zigzag_stepover.capitalize()
+    finish["ZigZagStepover"] = ZIGZAG_STEPOVERS.prop(args.zigzag_stepover)
     if args.zigzag_angle is not None:
         finish.update(ZigZagAutoAngle=False, ZigZagAngle=args.zigzag_angle)
     return CarveOptions(cutter_diameter=args.ball_diameter, flute_length=args.flute_length,
                         shank_diameter=args.shank_diameter, scallop=args.scallop, pattern=args.pattern,
                         post=args.post,
-                        kinematics=getattr(args, "kinematics", "3-axis"), feed=args.feed, spindle=args.spindle,
+                        kinematics=getattr(args, "kinematics", KINEMATICS.key("3-axis")), feed=args.feed,
+                        spindle=args.spindle,
                         finish=finish)
 
 
-def _print_outputs(report: dict, out_dir: str, stem: str) -> None:
-    print(f"{report['model']}: {report['setups']} programs, {report['patches']} patches, "
-          f"{report['cutting_runs']} cutting runs, {report['path_length_mm']:.0f} mm of path")
-    for patch in report["patch_list"]:
-        print(f"  {patch['job']:8s} {patch['name']:28s} {patch['area_mm2']:8.1f} mm^2  "
-              f"{patch['path_length_mm']:8.1f} mm  runs {patch['cutting_runs']}  "
-              f"lifted {patch['lifted_area_mm2']:.1f} mm^2  unmachinable {patch['unmachinable_area_mm2']:.1f} mm^2")
-    print("  time    " + ", ".join(f"{k[:-2]} {v:.1f} s" for k, v in report["timings_s"].items()))
-    for name in report["programs"] + [f"{stem}-setups.json", f"{stem}-report.json", f"{stem}.FCStd"]:
-        print(f"  wrote {os.path.join(out_dir, name)}")
-
-
-def _carve_and_write(path: str, object_name, scale_to, out_dir: str, build) -> int:
-    """Read the input, build its document with `build(mesh, listener)`, write the outputs."""
+def _carve_and_write(args, path: str, build) -> int:
+    """Check --out, read the input, build its document with `build(mesh, listener)`, write the
+    outputs as one result, say what got no path; EXIT_UNFINISHED when that is more than
+    --max-unfinished percent of the part."""
     import FreeCAD
 
     from .app.carve import write_outputs
 
-    mesh = load_input(path, object_name)
-    if scale_to is not None:
-        mesh = scaled_to(mesh, scale_to)
+    stem = os.path.splitext(os.path.basename(path))[0]
+    args.out = args.out or f"{stem}-carve"
+    folder = ResultFolder(args.out, force=args.force)
+    folder.check()
+    mesh = load_part(path, args.object)
+    if args.scale_to is not None:
+        mesh = scaled_to(mesh, args.scale_to)
     listener = _progress_printer()
     carving = build(mesh, listener)
     try:
-        report = write_outputs(carving, out_dir, path, listener)
-        _print_outputs(report, out_dir, os.path.splitext(os.path.basename(path))[0])
+        carved = write_outputs(carving, folder, path, listener, args.scale_to)
     finally:
         FreeCAD.closeDocument(carving.document.Name)
+    print(report.carve(carved, args.out, carved["programs"] + [f"{stem}-setups.json", f"{stem}-report.json",
+                                                                f"{stem}.FCStd"]))
+    print(report.unfinished(carved, args.max_unfinished))
+    share = report.unfinished_share(carved)
+    if 100.0 * share > args.max_unfinished:
+        print(f"dscarver: {100 * share:.1f}% of the part has no program (more than --max-unfinished "
+              f"{args.max_unfinished:g}%): exit status {EXIT_UNFINISHED}", file=sys.stderr)
+        return EXIT_UNFINISHED
     return 0
 
 
@@ -367,8 +268,7 @@ def cmd_carve(args) -> int:
     options = _carve_options(args)
     options.accessibility.update(_analysis_values(args))
     options.setups.update(_setups_values(args))
-    return _carve_and_write(args.mesh, args.object, args.scale_to, args.out,
-                            lambda mesh, listener: carve_document(mesh, options, listener))
+    return _carve_and_write(args, args.mesh, lambda mesh, listener: carve_document(mesh, options, listener))
 
 
 def cmd_finish(args) -> int:
@@ -378,11 +278,10 @@ def cmd_finish(args) -> int:
         axis = [float(v) for v in args.axis.split(",")]
     except ValueError:
         axis = []
-    if len(axis) != 3:
+    if len(axis) != 3 or not all(map(math.isfinite, axis)):
         raise InputError(f"--axis takes three numbers X,Y,Z, got '{args.axis}'", None, "e.g. --axis 0,0,1")
     options = _carve_options(args)
-    return _carve_and_write(args.surface, args.object, args.scale_to, args.out,
-                            lambda mesh, listener: finish_document(mesh, axis, options, listener))
+    return _carve_and_write(args, args.surface, lambda mesh, listener: finish_document(mesh, axis, options, listener))
 
 
 def _patches_to_compare(args, decomposition) -> list[int]:
@@ -396,45 +295,12 @@ def _patches_to_compare(args, decomposition) -> list[int]:
     return [args.patch - 1]
 
 
-COMPARE_COLUMNS = [("segments", "segments", "{:d}"), ("sharp_turns", "sharp %", "{:.1%}"),
-                   ("path_length_m", "path m", "{:.2f}"), ("time_s", "time s", "{:.0f}"),
-                   ("scallop_max_mm", "max mm", "{:.3f}"), ("scallop_mean_mm", "mean mm", "{:.4f}"),
-                   ("within_1.1_target", "<=1.1h", "{:.1%}"), ("gouge_mm", "gouge", "{:.4f}")]
-
-
-def format_comparison(tables: list[dict], machine) -> str:
-    lines = []
-    patterns = list(tables[0]["patterns"])
-    letter = {"fermat": "F", "zigzag": "Z", "zigzag-constant": "K", "contour": "C"}
-    head = (f"{'patch':>26s} " + " ".join(f"#sg{letter[p]:1s}" for p in patterns) + " "
-            + " ".join(f"%tn{letter[p]:1s}" for p in patterns) + " "
-            + " ".join(f"{'t_' + letter[p]:>6s}" for p in patterns))
-    lines.append(head)
-    for t in tables:
-        rows = t["patterns"]
-        lines.append(f"{t['patch'][-26:]:>26s} " + " ".join(f"{rows[p]['segments']:4d}" for p in patterns) + " "
-                     + " ".join(f"{100 * rows[p]['sharp_turns']:3.1f}%" for p in patterns) + " "
-                     + " ".join(f"{rows[p]['time_s']:6.0f}" for p in patterns))
-    lines.append("")
-    for t in tables:
-        lines.append(f"{t['patch']}: {t['area_mm2']:.0f} mm^2, tool axis ("
-                     + ", ".join(f"{v:.3f}" for v in t["axis"]) + f"), target {t['target_mm']:g} mm")
-        lines.append(f"  {'pattern':8s} " + " ".join(f"{title:>8s}" for _, title, _ in COMPARE_COLUMNS))
-        for p, row in t["patterns"].items():
-            row = row | {"path_length_m": row["path_length_mm"] / 1000.0}
-            lines.append(f"  {p:8s} " + " ".join(f"{fmt.format(row[key]):>8s}" for key, _, fmt in COMPARE_COLUMNS))
-    lines.append(f"time: planner with {machine.acceleration:g} mm/s^2 per axis, junction deviation "
-                 f"{machine.junction_deviation:g} mm, feed {machine.feed:g} mm/min, rapids {machine.rapid:g} mm/min; "
-                 "sharp: share of 50,000 path points whose 0.2 mm circle the path splits below 30%")
-    return "\n".join(lines)
-
-
 def cmd_compare(args) -> int:
     import FreeCAD
 
     from . import pictures
     from .app import setups
-    from .core.finish.finishing import FinishSettings, patch_surface
+    from .core.finish.finishing import patch_surface
     from .core.verify.measurement import compare_patterns, compare_variants
 
     machine = Machine(feed=args.feed, rapid=args.rapid, acceleration=args.acceleration,
@@ -462,10 +328,31 @@ def cmd_compare(args) -> int:
                 for written in (pictures.comparison_figure(comparison, stem + "-scallop.png"),
                                 pictures.histogram_figure(comparison, stem + "-histogram.png")):
                     print(f"wrote {written}", file=sys.stderr)
-        print(json.dumps(tables, indent=2) if args.json else format_comparison(tables, machine))
+        print(json.dumps(tables, indent=2) if args.json else report.comparison(tables, machine))
         return 0
     finally:
         FreeCAD.closeDocument(document.Name)
+
+
+def _part_of_sheet(args, sheet: dict):
+    """The part `measure` checks against: the mesh given, scaled as asked, which must be the one
+    the sheet was made for (its fingerprint, core.geometry.mesh.mesh_digest)."""
+    from .core.geometry.mesh import mesh_digest
+
+    raw = load_part(args.mesh, args.object)
+    part = scaled_to(raw, args.scale_to) if args.scale_to is not None else raw
+    wanted = sheet.get("model_sha256")
+    if not wanted or mesh_digest(part.vertices, part.faces) == wanted:
+        return part
+    scale = sheet.get("scale_to")
+    if scale != args.scale_to:
+        again = scaled_to(raw, scale) if scale is not None else raw
+        if mesh_digest(again.vertices, again.faces) == wanted:
+            given = f"--scale-to {scale:g}" if scale is not None else "no --scale-to"
+            raise InputError(f"the mesh is the part of this sheet at another size: carve was given {given}",
+                             args.mesh, "give measure the same: " + (given if scale is not None else "drop --scale-to"))
+    raise InputError(f"the mesh is not the part this sheet was made for (the sheet is for {sheet.get('model')})",
+                     args.mesh, "give the mesh (and --scale-to) that carve or finish was given")
 
 
 def cmd_measure(args) -> int:
@@ -488,69 +375,115 @@ def cmd_measure(args) -> int:
                 programs[setup["program"]] = gcode.parse(handle.read())
         except OSError as exc:
             raise InputError(f"cannot read the program: {exc}", path, "keep the programs beside their sheet")
-    part = load_input(args.mesh, args.object)
-    if args.scale_to is not None:
-        part = scaled_to(part, args.scale_to)
+    part = _part_of_sheet(args, sheet)
     machine = Machine(feed=args.feed, rapid=args.rapid, acceleration=args.acceleration,
                       junction_deviation=args.junction_deviation)
     summary = check_carve(sheet, programs, part, machine, args.sample_spacing).summary()
     if args.json:
         print(json.dumps(summary, indent=2))
         return 0
-    print(f"{sheet['model']}: {len(programs)} programs, target {summary['target_mm']:g} mm")
-    print(f"  {'program':28s} {'runs':>5s} {'sharp':>6s} {'path m':>7s} {'time s':>7s} {'gouge mm':>9s}")
-    for row in summary["programs"]:
-        print(f"  {row['program']:28s} {row['segments']:5d} {100 * row['sharp_turns']:5.1f}% "
-              f"{row['path_length_mm'] / 1000:7.2f} {row['time_s']:7.0f} {row['gouge_mm']:9.4f}")
-    print(f"  whole part: {100 * summary['within_1.1_target']:.1f}% within 1.1 x target, "
-          f"{100 * summary['cut_share']:.1f}% reached; scallop max {summary['scallop_max_mm']:.3f}, "
-          f"mean {summary['scallop_mean_mm']:.4f}, p99 {summary['scallop_p99_mm']:.4f} mm; "
-          f"gouge {summary['gouge_mm']:.4f} mm; {summary['time_s'] / 60:.1f} min in all")
+    print(report.measurement(sheet["model"], summary))
     return 0
 
 
+class Parser(argparse.ArgumentParser):
+    """argparse, with its errors on one line like every other DSCarver error."""
+
+    def error(self, message):
+        message = message.replace("\r", "\\r").replace("\n", "\\n")   # what was typed, on one line
+        self.exit(EXIT_UNUSABLE, f"dscarver: error: {message}. What to do: see {self.prog} --help\n")
+
+
+def number(low=None, high=None, above=True, unit="", integer=False):
+    """An argparse type: a finite number (an integer), above `low` (at least it, with above=False)
+    and at most `high`; what it refuses is said with the value given."""
+    def parse(text):
+        try:
+            value = int(text) if integer else float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"'{text}' is not {'a whole number' if integer else 'a number'}")
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"{text} is not a finite number")
+        if low is not None and (value <= low if above else value < low):
+            raise argparse.ArgumentTypeError(f"must be {'more than' if above else 'at least'} {low:g}{unit}, "
+                                             f"got {value:g}{unit}")
+        if high is not None and value > high:
+            raise argparse.ArgumentTypeError(f"must be at most {high:g}{unit}, got {value:g}{unit}")
+        return value
+    parse.__name__ = "number"
+    return parse
+
+
+LENGTH = number(0.0, unit=" mm")             # a positive length
+GAP = number(0.0, above=False, unit=" mm")   # a length that may be 0 (none)
+RATE = number(0.0)                           # a positive feed, speed or acceleration
+ANGLE = number(0.0, 180.0, unit=" deg")
+COUNT = number(1, above=False, integer=True)
+ROUNDS = number(0, above=False, integer=True)
+
+
 def add_machine_arguments(command) -> None:
-    command.add_argument("--rapid", type=float, default=Machine.rapid, metavar="MM/MIN",
-                         help=f"rapid rate for the time estimate (default {Machine.rapid:g})")
-    command.add_argument("--acceleration", type=float, default=Machine.acceleration, metavar="MM/S2",
-                         help=f"per-axis acceleration (default {Machine.acceleration:g})")
-    command.add_argument("--junction-deviation", type=float, default=Machine.junction_deviation, metavar="MM",
-                         help=f"grbl-style cornering tolerance (default {Machine.junction_deviation:g})")
+    command.add_argument("--rapid", type=RATE, default=MACHINE.rapid, metavar="MM/MIN",
+                         help=f"rapid rate for the time estimate (default {MACHINE.rapid:g})")
+    command.add_argument("--acceleration", type=RATE, default=MACHINE.acceleration, metavar="MM/S2",
+                         help=f"per-axis acceleration (default {MACHINE.acceleration:g})")
+    command.add_argument("--junction-deviation", type=LENGTH, default=MACHINE.junction_deviation, metavar="MM",
+                         help=f"grbl-style cornering tolerance (default {MACHINE.junction_deviation:g})")
 
 
 def add_finishing_arguments(command) -> None:
-    command.add_argument("--pattern", choices=list(PATTERNS), default="fermat",
-                         help="tool path pattern: fermat (one iso-scallop spiral), zigzag or contour")
+    command.add_argument("--pattern", choices=PATTERNS.keys, default=FINISH.pattern,
+                         help="tool path pattern: fermat (one iso-scallop spiral), zigzag or contour "
+                              f"(default {FINISH.pattern})")
     add_path_arguments(command)
-    command.add_argument("--zigzag-angle", type=float, metavar="DEG",
+    command.add_argument("--zigzag-angle", type=number(), metavar="DEG",
                          help="zigzag passes along this direction of the program's XY plane, from +X "
                               "(default: across each patch's narrowest width)")
-    command.add_argument("--zigzag-stepover", choices=["scallop", "constant"], default="scallop",
-                         help="zigzag plane steps: holding the scallop on the whole patch (default), "
-                              "or the flat gap everywhere")
-    command.add_argument("--post", choices=["linuxcnc", "grbl"], default="linuxcnc",
-                         help="FreeCAD post-processor (default linuxcnc)")
-    command.add_argument("--spindle", type=float, default=12000.0, metavar="RPM", help="default 12000")
-    command.add_argument("--out", default=".", metavar="DIR", help="output folder (default: here)")
+    command.add_argument("--zigzag-stepover", choices=ZIGZAG_STEPOVERS.keys, default=FINISH.zigzag_stepover,
+                         help="zigzag plane steps: holding the scallop on the whole patch (scallop), "
+                              f"or the flat gap everywhere (constant); default {FINISH.zigzag_stepover}")
+    command.add_argument("--post", choices=POSTS.keys, default=PROGRAM.post,
+                         help=f"FreeCAD post-processor (default {PROGRAM.post})")
+    command.add_argument("--spindle", type=RATE, default=PROGRAM.spindle, metavar="RPM",
+                         help=f"default {PROGRAM.spindle:g}")
+    command.add_argument("--out", metavar="DIR",
+                         help="result folder (default: <mesh name>-carve here): written whole or not at all, "
+                              "replacing an earlier DSCarver result there; refused when it holds other files")
+    command.add_argument("--force", action="store_true",
+                         help="write into a folder that holds files DSCarver did not write (they are kept)")
+    command.add_argument("--max-unfinished", type=number(0.0, 100.0, above=False), default=1.0, metavar="PERCENT",
+                         help=f"exit status {EXIT_UNFINISHED} when more of the part than this gets no path "
+                              "(default 1)")
 
 
 def add_path_arguments(command) -> None:
-    command.add_argument("--scallop", type=float, default=0.02, metavar="MM", help="scallop height (default 0.02)")
-    command.add_argument("--feed", type=float, default=500.0, metavar="MM/MIN", help="cutting feed (default 500)")
-    command.add_argument("--heat-iterations", type=int, default=3, help="heat-method rounds (default 3)")
-    command.add_argument("--refine-iterations", type=int, default=20, help="path refinement iterations (default 20)")
-    command.add_argument("--point-spacing", type=float, default=0.1, metavar="MM",
-                         help="distance between path points (default 0.1)")
+    command.add_argument("--scallop", type=LENGTH, default=FINISH.scallop, metavar="MM",
+                         help=f"scallop height (default {FINISH.scallop:g})")
+    command.add_argument("--feed", type=RATE, default=PROGRAM.feed, metavar="MM/MIN",
+                         help=f"cutting feed (default {PROGRAM.feed:g})")
+    command.add_argument("--heat-iterations", type=ROUNDS, default=FINISH.heat_iterations,
+                         help=f"heat-method rounds (default {FINISH.heat_iterations})")
+    command.add_argument("--refine-iterations", type=ROUNDS, default=FINISH.refine_iterations,
+                         help=f"path refinement iterations (default {FINISH.refine_iterations})")
+    command.add_argument("--point-spacing", type=LENGTH, default=FINISH.point_spacing, metavar="MM",
+                         help=f"distance between path points (default {FINISH.point_spacing:g})")
+
+
+def add_cutter_arguments(command) -> None:
+    command.add_argument("--ball-diameter", "--cutter-diameter", dest="ball_diameter", type=LENGTH,
+                         default=CUTTER.diameter, metavar="MM", help=f"ball-end cutter diameter (default {CUTTER.diameter:g})")
+    command.add_argument("--flute-length", type=LENGTH, metavar="MM", help="from the tip; default 2 x diameter")
+    command.add_argument("--shank-diameter", type=LENGTH, metavar="MM", help="default: the ball's diameter")
 
 
 def parser() -> argparse.ArgumentParser:
-    top = argparse.ArgumentParser(prog="dscarver", description="DSCarver: setup and Fermat-spiral "
+    top = Parser(prog="dscarver", description="DSCarver: setup and Fermat-spiral "
                                   "finishing planning for 3+2-axis CNC, on FreeCAD")
     sub = top.add_subparsers(dest="command", required=True)
     inspect = sub.add_parser("inspect", help="validate a mesh and print its facts")
     inspect.add_argument("mesh", help="an .stl, .obj, .off, .ply file, or a .FCStd document with --object")
     inspect.add_argument("--object", help="the part's name or label inside a .FCStd document")
-    inspect.add_argument("--scale-to", type=float, metavar="MM",
+    inspect.add_argument("--scale-to", type=LENGTH, metavar="MM",
                          help="scale uniformly so the longest side is MM millimetres")
     inspect.add_argument("--open", action="store_true", help="the part is an open surface (boundaries allowed)")
     inspect.add_argument("--repair", metavar="STEPS",
@@ -579,19 +512,17 @@ def parser() -> argparse.ArgumentParser:
                            "spiral finishing of every patch, programs from FreeCAD's post, setup sheet")
     add_accessibility_arguments(carve)
     add_finishing_arguments(carve)
-    carve.add_argument("--kinematics", choices=["xyzac-trt", "3-axis"], default="xyzac-trt",
-                       help="table-tilting A/C machine, or 3-axis with a fixture per tool axis")
+    carve.add_argument("--kinematics", choices=KINEMATICS.keys, default=PROGRAM.kinematics,
+                       help="table-tilting A/C machine, or 3-axis with a fixture per tool axis "
+                            f"(default {PROGRAM.kinematics})")
     add_setups_arguments(carve)
     carve.set_defaults(run=cmd_carve)
     finish = sub.add_parser("finish", help="finish one open surface (a height field along --axis), 3-axis")
     finish.add_argument("surface", help="an open surface mesh (.stl, .obj, .off, .ply) or .FCStd with --object")
     finish.add_argument("--object", help="the surface's name or label inside a .FCStd document")
-    finish.add_argument("--scale-to", type=float, metavar="MM", help="scale so the longest side is MM mm")
+    finish.add_argument("--scale-to", type=LENGTH, metavar="MM", help="scale so the longest side is MM mm")
     finish.add_argument("--axis", required=True, metavar="X,Y,Z", help="tool axis, tip to spindle")
-    finish.add_argument("--cutter-diameter", "--ball-diameter", dest="ball_diameter", type=float, default=4.0,
-                        metavar="MM", help="ball-end cutter diameter (default 4)")
-    finish.add_argument("--flute-length", type=float, metavar="MM", help="default 2 x diameter")
-    finish.add_argument("--shank-diameter", type=float, metavar="MM", help="default: the ball's diameter")
+    add_cutter_arguments(finish)
     add_finishing_arguments(finish)
     finish.set_defaults(run=cmd_finish)
     compare = sub.add_parser("compare", help="Fermat spiral, zigzag and contour-parallel finishing of the "
@@ -600,10 +531,10 @@ def parser() -> argparse.ArgumentParser:
     add_setups_arguments(compare)
     add_path_arguments(compare)
     which = compare.add_mutually_exclusive_group()
-    which.add_argument("--patch", type=int, metavar="K", help="patch number (1 = first; default: the largest)")
+    which.add_argument("--patch", type=COUNT, metavar="K", help="patch number (1 = first; default: the largest)")
     which.add_argument("--all", action="store_true", help="every patch, and their totals")
     add_machine_arguments(compare)
-    compare.add_argument("--zigzag-stepover", choices=["scallop", "constant", "both"], default="scallop",
+    compare.add_argument("--zigzag-stepover", choices=ZIGZAG_STEPOVERS.keys + ("both",), default=FINISH.zigzag_stepover,
                          help="zigzag plane steps holding the scallop everywhere (default), the flat gap "
                               "everywhere, or both (zigzag-constant shown as K)")
     compare.add_argument("--png", metavar="DIR", help="scallop maps and residual histogram per patch")
@@ -615,11 +546,11 @@ def parser() -> argparse.ArgumentParser:
                          "(its programs beside it)")
     measure.add_argument("mesh", help="the part (or surface), as given to carve")
     measure.add_argument("--object", help="the part's name or label inside a .FCStd document")
-    measure.add_argument("--scale-to", type=float, metavar="MM", help="as given to carve")
-    measure.add_argument("--feed", type=float, default=500.0, metavar="MM/MIN",
-                         help="feed where a program sets none (default 500)")
+    measure.add_argument("--scale-to", type=LENGTH, metavar="MM", help="as given to carve")
+    measure.add_argument("--feed", type=RATE, default=PROGRAM.feed, metavar="MM/MIN",
+                         help=f"feed where a program sets none (default {PROGRAM.feed:g})")
     add_machine_arguments(measure)
-    measure.add_argument("--sample-spacing", type=float, default=0.1, metavar="MM",
+    measure.add_argument("--sample-spacing", type=LENGTH, default=0.1, metavar="MM",
                          help="one residual sample per MM x MM of surface (default 0.1)")
     measure.add_argument("--json", action="store_true", help="print the summary as JSON")
     measure.set_defaults(run=cmd_measure)
@@ -627,16 +558,18 @@ def parser() -> argparse.ArgumentParser:
 
 
 def add_setups_arguments(command) -> None:
-    command.add_argument("--solver", choices=["exact", "greedy"], default="exact",
-                         help="exact: proven minimum (HiGHS); greedy: Chvatal (default exact)")
-    command.add_argument("--alternatives", type=int, default=6, help="further minimum covers tried (default 6)")
-    command.add_argument("--alpha", type=float, default=100.0, help="curvature weight of setup boundaries")
+    command.add_argument("--solver", choices=SOLVERS.keys, default=SETUPS.solver,
+                         help=f"exact: proven minimum (HiGHS); greedy: Chvatal (default {SETUPS.solver})")
+    command.add_argument("--alternatives", type=ROUNDS, default=SETUPS.alternatives,
+                         help=f"further minimum covers tried (default {SETUPS.alternatives})")
+    command.add_argument("--alpha", type=number(0.0, above=False), default=SETUPS.alpha,
+                         help=f"curvature weight of setup boundaries (default {SETUPS.alpha:g})")
     command.add_argument("--keep-specks", action="store_true",
                          help="keep small patches no neighbour can take (else reported as unfinished)")
 
 
 def _setups_values(args) -> dict:
-    return dict(Solver=args.solver.capitalize(), Alternatives=args.alternatives, Alpha=args.alpha,
+    return dict(Solver=SOLVERS.prop(args.solver), Alternatives=args.alternatives, Alpha=args.alpha,
                 KeepSpecks=args.keep_specks)
 
 
@@ -649,36 +582,49 @@ def add_report_arguments(command, picture: str) -> None:
 def add_accessibility_arguments(command) -> None:
     command.add_argument("mesh", help="a closed mesh (.stl, .obj, .off, .ply) or a .FCStd with --object")
     command.add_argument("--object", help="the part's name or label inside a .FCStd document")
-    command.add_argument("--scale-to", type=float, metavar="MM", help="scale so the longest side is MM mm")
-    command.add_argument("--ball-diameter", "--cutter-diameter", dest="ball_diameter", type=float, default=4.0,
-                         metavar="MM", help="ball-end cutter diameter (default 4)")
-    command.add_argument("--flute-length", type=float, metavar="MM", help="from the tip; default 2 x diameter")
-    command.add_argument("--shank-diameter", type=float, metavar="MM", help="default: the ball's diameter")
-    command.add_argument("--stickout", type=float, default=0.0, metavar="MM",
+    command.add_argument("--scale-to", type=LENGTH, metavar="MM", help="scale so the longest side is MM mm")
+    add_cutter_arguments(command)
+    command.add_argument("--stickout", type=GAP, default=0.0, metavar="MM",
                          help="tool length out of the holder (with --holder-diameter)")
-    command.add_argument("--holder-diameter", type=float, default=0.0, metavar="MM", help="default: no holder")
-    command.add_argument("--holder-length", type=float, default=0.0, metavar="MM")
-    command.add_argument("--cells", type=int, default=2000, help="surface cells (default 2000)")
-    command.add_argument("--directions", type=int, default=1000, help="tool directions (default 1000)")
-    command.add_argument("--orientations", type=int, default=1000, help="object orientations (default 1000)")
-    command.add_argument("--sampling", choices=["uniform", "random"], default="uniform",
-                         help="of the orientations (default uniform)")
-    command.add_argument("--seed", type=int, default=0)
-    command.add_argument("--cone", type=float, default=90.0, metavar="DEG",
-                         help="largest tool-to-normal angle (default 90)")
-    command.add_argument("--tilt", type=float, default=90.0, metavar="DEG",
-                         help="largest tool-to-vertical angle of the machine (default 90)")
+    command.add_argument("--holder-diameter", type=GAP, default=CUTTER.holder_diameter, metavar="MM",
+                         help="default: no holder")
+    command.add_argument("--holder-length", type=GAP, default=CUTTER.holder_length, metavar="MM")
+    command.add_argument("--cells", type=COUNT, default=ACCESS.cell_count,
+                         help=f"surface cells (default {ACCESS.cell_count})")
+    command.add_argument("--directions", type=COUNT, default=ACCESS.direction_count,
+                         help=f"tool directions (default {ACCESS.direction_count})")
+    command.add_argument("--orientations", type=COUNT, default=ACCESS.orientation_count,
+                         help=f"object orientations (default {ACCESS.orientation_count})")
+    command.add_argument("--sampling", choices=SAMPLINGS.keys, default=ACCESS.sampling,
+                         help=f"of the orientations (default {ACCESS.sampling})")
+    command.add_argument("--seed", type=ROUNDS, default=ACCESS.seed)
+    command.add_argument("--cone", type=ANGLE, default=ACCESS.cone_angle, metavar="DEG",
+                         help=f"largest tool-to-normal angle (default {ACCESS.cone_angle:g})")
+    command.add_argument("--tilt", type=ANGLE, default=ACCESS.tilt_limit, metavar="DEG",
+                         help=f"largest tool-to-vertical angle of the machine (default {ACCESS.tilt_limit:g})")
     command.add_argument("--open", action="store_true",
                          help="the part is an open surface to finish (a relief on its stock)")
 
 
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
+    progress.handle_signals()
     try:
         return args.run(args)
+    except Interrupted as exc:
+        print(f"dscarver: {exc.problem}: stopped; nothing was written, an earlier result is as it was",
+              file=sys.stderr)
+        return 128 + exc.signal_number
+    except WriteError as exc:
+        print(f"dscarver: error: {exc}", file=sys.stderr)
+        return EXIT_NOT_WRITTEN
     except DSCarverError as exc:
         print(f"dscarver: error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_UNUSABLE
+    except MemoryError:
+        print("dscarver: error: out of memory. What to do: use fewer cells or a larger scallop, or a machine "
+              "with more memory", file=sys.stderr)
+        return EXIT_UNUSABLE
 
 
 if __name__ == "__main__":

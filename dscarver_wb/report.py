@@ -200,3 +200,29 @@ def comparison(tables: list[dict], machine) -> str:
                  f"{machine.junction_deviation:g} mm, feed {machine.feed:g} mm/min, rapids {machine.rapid:g} mm/min; "
                  "sharp: share of 50,000 path points whose 0.2 mm circle the path splits below 30%")
     return "\n".join(lines)
+
+
+def unfinished_share(carved: dict) -> float:
+    """Share of the part's area that got no path: what no orientation reaches and the specks no
+    patch took."""
+    area = carved.get("area_mm2") or 0.0
+    missing = carved.get("inaccessible_area_mm2", 0.0) + carved.get("unassigned_area_mm2", 0.0)
+    return missing / area if area > 0 else 0.0
+
+
+def unfinished(carved: dict, threshold_percent: float) -> str:
+    """What the programs do not finish: the area with no path (unreached, specks), and the area
+    passed over but left above the target (the ball does not fit; lifted out of folds)."""
+    area = carved.get("area_mm2") or 0.0
+
+    def share(value):
+        return f"{value:.1f} mm^2 ({100 * value / area:.1f}%)" if area > 0 else f"{value:.1f} mm^2"
+
+    lines = [f"  no path: {share(carved['inaccessible_area_mm2'] + carved.get('unassigned_area_mm2', 0.0))} "
+             f"of {area:.1f} mm^2 (unreached {carved['inaccessible_area_mm2']:.1f}, "
+             f"unfinished specks {carved.get('unassigned_area_mm2', 0.0):.1f}; limit {threshold_percent:g}%)"]
+    for region in carved.get("inaccessible_regions", [])[:5]:
+        lines.append(f"    unreached {region['area']:7.1f} mm^2 at {vector(region['centre'], 1)}: {region['reason']}")
+    lines.append(f"  above the target: unmachinable {share(carved['unmachinable_area_mm2'])} (the ball does not "
+                 f"fit), lifted {share(carved['lifted_area_mm2'])} (material left in folds)")
+    return "\n".join(lines)

@@ -169,8 +169,13 @@ def step_accessibility(out):
                                                                     QtCore.Qt.NoModifier))
         QtCore.QTimer.singleShot(400, answer_yes)
 
-    def answer_yes():
+    def answer_yes(tries=[0]):
+        # The question comes at the stage's next progress step, later on a loaded machine.
         box = QtGui.QApplication.activeModalWidget()
+        if not isinstance(box, QtGui.QMessageBox) and tries[0] < 100:
+            tries[0] += 1
+            QtCore.QTimer.singleShot(200, answer_yes)
+            return
         out["abort_question"] = box.text() if hasattr(box, "text") else repr(box)
         box.button(QtGui.QMessageBox.Yes).click()
 
@@ -479,6 +484,17 @@ def step_compare(out):
     out["ok_enabled"] = click_ok()
 
 
+def op_panel_titles(op):
+    """Double-click an op (setEdit), read its panel's page titles, and Cancel."""
+    FreeCADGui.ActiveDocument.setEdit(op.Name, 0)
+    pump(0.3)
+    panel, _ = op_panel_page(op)
+    titles = [p.getTitle(op) for p in panel.featurePages]
+    task_button(QtGui.QDialogButtonBox.Cancel).click()
+    pump(0.3)
+    return titles
+
+
 def step_cli_document(out):
     """A document `dscarver carve` saved without the GUI, opened in it."""
     document = FreeCAD.openDocument(os.environ["DSCARVER_GUI_PROBE_CLI_DOC"])
@@ -491,15 +507,32 @@ def step_cli_document(out):
     out["views"] = views
     job = [o for o in document.Objects if type(getattr(o, "Proxy", None)).__name__ == "ObjectJob"][0]
     out["job_children"] = len(job.ViewObject.claimChildren())
-    op = job.Operations.Group[0]
-    FreeCADGui.ActiveDocument.setEdit(op.Name, 0)
-    pump(0.3)
-    panel, _ = op_panel_page(op)
-    out["op_panel_pages"] = [p.getTitle(op) for p in panel.featurePages]
-    task_button(QtGui.QDialogButtonBox.Cancel).click()
-    pump(0.3)
+    out["op_panel_pages"] = op_panel_titles(job.Operations.Group[0])
     setups = [o for o in document.Objects if type(getattr(o, "Proxy", None)).__name__ == "SetupsFeature"][0]
     out["coloured"] = distinct_colours(screenshot("cli-document.png", show=[setups]))
+
+
+def step_legacy_document(out):
+    """A document DSCarver 0.1.0 saved in the GUI (view providers under their old module names,
+    tests/data/legacy-0.1.0.FCStd), opened, its op panel opened, recomputed."""
+    import shutil
+
+    path = os.path.join(PICTURES, "legacy.FCStd")
+    shutil.copyfile(os.environ["DSCARVER_GUI_PROBE_LEGACY_DOC"], path)
+    document = FreeCAD.openDocument(path)
+    pump(0.5)
+    out["views"] = sorted({f"{type(o.Proxy).__name__}:{type(o.ViewObject.Proxy).__module__}."
+                           f"{type(o.ViewObject.Proxy).__name__}" for o in document.Objects
+                           if type(getattr(o, "Proxy", None)).__module__.startswith("dscarver_wb")})
+    op = next(o for o in document.Objects if type(getattr(o, "Proxy", None)).__name__ == "ObjectFermatFinish")
+    out["op_panel_pages"] = op_panel_titles(op)
+    for obj in document.Objects:
+        obj.touch()
+    document.recompute()
+    out["invalid"] = [o.Label for o in document.Objects if "Invalid" in o.State]
+    out["runs"] = [o.CuttingRuns for o in document.Objects
+                   if type(getattr(o, "Proxy", None)).__name__ == "ObjectFermatFinish"]
+    FreeCAD.closeDocument(document.Name)
 
 
 def distinct_colours(path):
@@ -509,7 +542,7 @@ def distinct_colours(path):
 
 STEPS = [step_workbench, step_inspect, step_accessibility, step_setups, step_finish_setups, step_op_panel,
          step_surface_finish, step_faces_finish, step_simulator, step_post, step_error_state, step_carve, step_compare,
-         step_cli_document]
+         step_cli_document, step_legacy_document]
 
 
 def probe():

@@ -92,6 +92,7 @@ def test_sample_model_list_and_unknown_name(tmp_path):
 ACCESSIBILITY_COARSE = ("--cells", 400, "--directions", 300, "--orientations", 200)
 
 
+@pytest.mark.slow
 def test_accessibility_of_a_slotted_block_with_picture_json_and_document(tmp_path):
     part = tmp_path / "slotted.stl"
     assert run("sample-model", "slotted", part).returncode == 0
@@ -110,6 +111,7 @@ def test_accessibility_of_a_slotted_block_with_picture_json_and_document(tmp_pat
     assert document.stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_accessibility_text_report_on_a_shared_mesh():
     result = run("accessibility", SHARED_MESHES / "kitten.obj", "--scale-to", 60, *ACCESSIBILITY_COARSE,
                  "--ball-diameter", 4, "--tilt", 60)
@@ -128,6 +130,7 @@ def test_accessibility_refuses_an_open_surface_without_traceback(tmp_path):
     assert "Traceback" not in result.stderr
 
 
+@pytest.mark.slow
 def test_setups_of_the_tee_with_picture_and_json(tmp_path):
     part = tmp_path / "tee.stl"
     assert run("sample-model", "tee", part).returncode == 0
@@ -143,6 +146,7 @@ def test_setups_of_the_tee_with_picture_and_json(tmp_path):
     assert png.stat().st_size > 20_000
 
 
+@pytest.mark.slow
 def test_setups_of_an_open_relief_is_one_setup_one_patch(tmp_path):
     part = tmp_path / "relief.stl"
     run("sample-model", "relief", part)
@@ -155,13 +159,17 @@ QUICK_CARVE = ["--cells", 400, "--directions", 250, "--orientations", 150, "--sc
                "--heat-iterations", 2, "--refine-iterations", 5, "--point-spacing", 0.15]
 
 
+@pytest.mark.slow
 def test_carve_writes_programs_sheet_report_and_document(tmp_path):
     model = tmp_path / "tee.stl"
     assert run("sample-model", "tee", model).returncode == 0
     out = tmp_path / "out"
-    result = run("carve", model, *QUICK_CARVE, "--post", "grbl", "--out", out)
+    # The tee's inside corners are narrower than the ball: 5-7% of it gets no path at these
+    # coarse settings, which carve says (and would exit 3 for beyond the limit).
+    result = run("carve", model, *QUICK_CARVE, "--post", "grbl", "--out", out, "--max-unfinished", 10)
     assert result.returncode == 0, result.stderr
     assert "Traceback" not in result.stderr
+    assert "  no path: " in result.stdout and "unreached" in result.stdout
     sheet = json.loads((out / "tee-setups.json").read_text())
     report = json.loads((out / "tee-report.json").read_text())
     assert sheet["format"] == "dscarver-setup-sheet/1" and sheet["kinematics"] == "xyzac-trt"
@@ -177,38 +185,42 @@ def test_carve_writes_programs_sheet_report_and_document(tmp_path):
 
 
 def carved_tee(folder, *options):
-    """(model file, setup sheet, report) of a quick carve of the sample tee into `folder`."""
+    """(model file, setup sheet, report) of a quick carve of the sample tee into `folder`/out
+    (the tee's inside corners, narrower than the ball, get no path: allowed up to 10%)."""
     model = folder / "tee.stl"
     run("sample-model", "tee", model)
-    result = run("carve", model, *QUICK_CARVE, *options, "--out", folder)
+    out = folder / "out"
+    result = run("carve", model, *QUICK_CARVE, *options, "--out", out, "--max-unfinished", 10)
     assert result.returncode == 0, result.stderr
-    return (model, json.loads((folder / "tee-setups.json").read_text()),
-            json.loads((folder / "tee-report.json").read_text()))
+    return (model, json.loads((out / "tee-setups.json").read_text()),
+            json.loads((out / "tee-report.json").read_text()))
 
 
+@pytest.mark.slow
 def test_carve_three_axis_gives_a_setup_per_tool_axis(tmp_path):
     _, sheet, _ = carved_tee(tmp_path, "--kinematics", "3-axis")
     assert sheet["kinematics"] == "3-axis"
     axes = [tuple(np.round(p["tool_axis"], 6)) for s in sheet["setups"] for p in s["patches"]]
     assert len(sheet["setups"]) == len(set(axes))
     for setup in sheet["setups"]:
-        program = gcode.parse((tmp_path / setup["program"]).read_text())
+        program = gcode.parse((tmp_path / "out" / setup["program"]).read_text())
         assert np.isnan(program.end[:, 3:]).all()           # no A, B or C word anywhere
         assert len(program.cutting_runs()) == len(setup["patches"])
 
 
+@pytest.mark.slow
 def test_carve_with_the_contour_pattern_on_a_tilting_table(tmp_path):
     model, sheet, report = carved_tee(tmp_path, "--pattern", "contour")
     runs = 0
     for setup in sheet["setups"]:
-        program = gcode.parse((tmp_path / setup["program"]).read_text())
+        program = gcode.parse((tmp_path / "out" / setup["program"]).read_text())
         rotary = program.rotary_changes()
         assert np.all(program.motion[rotary] == 0)              # the table turns only on G0
         runs += len(program.cutting_runs())
     assert runs == report["cutting_runs"] >= report["patches"]
     assert all(p["name"].startswith("Contour finish") for p in report["patch_list"])
     # Read back and measured against the part: the target holds wherever the setups reach.
-    measured = run("measure", tmp_path / "tee-setups.json", model, "--sample-spacing", 0.2, "--json")
+    measured = run("measure", tmp_path / "out" / "tee-setups.json", model, "--sample-spacing", 0.2, "--json")
     assert measured.returncode == 0, measured.stderr
     summary = json.loads(measured.stdout)
     assert summary["segments"] == runs and len(summary["programs"]) == len(sheet["setups"])
@@ -218,45 +230,48 @@ def test_carve_with_the_contour_pattern_on_a_tilting_table(tmp_path):
     assert bad.returncode == 2 and "setup sheet" in bad.stderr and "Traceback" not in bad.stderr
 
 
+@pytest.mark.slow
 def test_finish_an_open_relief_from_one_axis(tmp_path):
     relief = tmp_path / "relief.stl"
     run("sample-model", "relief", relief)
     result = run("finish", relief, "--axis", "0,0,1", "--scallop", 0.2, "--refine-iterations", 5,
-                 "--point-spacing", 0.2, "--out", tmp_path)
+                 "--point-spacing", 0.2, "--out", tmp_path / "out")
     assert result.returncode == 0, result.stderr
-    sheet = json.loads((tmp_path / "relief-setups.json").read_text())
+    sheet = json.loads((tmp_path / "out" / "relief-setups.json").read_text())
     assert sheet["kinematics"] == "3-axis" and len(sheet["setups"]) == 1
     assert sheet["setups"][0]["patches"][0]["tool_axis"] == [0.0, 0.0, 1.0]
-    assert (tmp_path / "relief-setup1.nc").is_file()
+    assert (tmp_path / "out" / "relief-setup1.nc").is_file()
 
 
 @pytest.mark.parametrize("arguments, message", [
     (["--axis", "0,0"], "--axis takes three numbers"),
     (["--axis", "0,0,0"], "tool axis must be three numbers, not all zero"),
-    (["--axis", "0,0,1", "--scallop", "0"], "scallop height must be positive"),
+    (["--axis", "0,0,1", "--scallop", "0"], "--scallop: must be more than 0 mm, got 0 mm"),
 ])
 def test_finish_bad_input_exits_2_with_the_problem(tmp_path, arguments, message):
     relief = tmp_path / "relief.stl"
     run("sample-model", "relief", relief)
-    result = run("finish", relief, *arguments, "--out", tmp_path)
+    result = run("finish", relief, *arguments, "--out", tmp_path / "out")
     assert result.returncode == 2, result.stdout + result.stderr
     assert message in result.stderr and "Traceback" not in result.stderr
 
 
+@pytest.mark.slow
 def test_finish_with_the_zigzag_pattern_writes_a_program_of_several_passes(tmp_path):
     relief = tmp_path / "relief.stl"
     run("sample-model", "relief", relief)
     result = run("finish", relief, "--axis", "0,0,1", "--pattern", "zigzag", "--scallop", 0.2,
-                 "--point-spacing", 0.2, "--out", tmp_path)
+                 "--point-spacing", 0.2, "--out", tmp_path / "out")
     assert result.returncode == 0, result.stderr
     assert "zigzag passes" in result.stderr
-    program = gcode.parse((tmp_path / "relief-setup1.nc").read_text())
+    program = gcode.parse((tmp_path / "out" / "relief-setup1.nc").read_text())
     cut = np.vstack(program.cutting_runs())
-    report = json.loads((tmp_path / "relief-report.json").read_text())
+    report = json.loads((tmp_path / "out" / "relief-report.json").read_text())
     assert report["patch_list"][0]["cutting_runs"] == len(program.cutting_runs())
     assert len(cut) > 1000
 
 
+@pytest.mark.slow
 def test_compare_prints_table_2_and_writes_the_scallop_maps(tmp_path):
     part = tmp_path / "blob.stl"
     run("sample-model", "blob", part)

@@ -4,7 +4,6 @@ import itertools
 
 import numpy as np
 import pytest
-import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from dscarver_wb.core.access.accessibility import AccessibilitySettings, analyse

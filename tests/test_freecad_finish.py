@@ -13,6 +13,7 @@ import unittest
 
 import FreeCAD
 import numpy as np
+import pytest
 
 from dscarver_wb.app import cam, fermat_finish
 from dscarver_wb.app.carve import CarveOptions, carve_document, finish_document, write_outputs
@@ -23,6 +24,8 @@ from dscarver_wb.core.geometry.spatial import NearestPoints
 from dscarver_wb.core.samples.models import blob, relief
 from dscarver_wb.core.setups.kinematics import rotary_matrix
 from dscarver_wb.core.verify import gcode, measurement
+
+pytestmark = pytest.mark.slow   # a quick loop leaves it out: pytest -m "not slow"
 
 QUICK = dict(HeatIterations=2, RefineIterations=5, PointSpacing=0.15)
 COARSE = dict(CellCount=400, DirectionCount=250, OrientationCount=150)

@@ -12,6 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.slow   # a quick loop leaves it out: pytest -m "not slow"
+
 PROBE = Path(__file__).with_name("gui_probe.py")
 COMMANDS = ["DSCarver_Inspect", "DSCarver_Accessibility", "DSCarver_Setups", "DSCarver_FermatFinish",
             "DSCarver_Carve", "DSCarver_Compare"]
@@ -37,6 +39,7 @@ def gui(tmp_path_factory):
                     "150", "--scallop", "0.15", "--heat-iterations", "2", "--refine-iterations", "5",
                     "--point-spacing", "0.15", "--out", str(folder / "cli")], check=True, capture_output=True)
     env["DSCARVER_GUI_PROBE_CLI_DOC"] = str(folder / "cli" / "cli-blob.FCStd")
+    env["DSCARVER_GUI_PROBE_LEGACY_DOC"] = str(Path(__file__).with_name("data") / "legacy-0.1.0.FCStd")
     # A plain `freecad`, started outside the venv from another folder, as a user would.
     completed = subprocess.run(["xvfb-run", "-a", "-s", "-screen 0 1400x1100x24", "freecad", str(PROBE)],
                                cwd="/", env=env, capture_output=True, text=True, timeout=900)
@@ -209,3 +212,12 @@ def test_a_document_the_command_line_made_opens_with_the_views_the_gui_gives(gui
     assert set(out["views"]["ObjectJob"]) == {"ViewProvider"} and out["job_children"] >= 3
     assert out["op_panel_pages"] == ["Heights", "Fermat finish"]   # double-click opens the op's panel
     assert out["coloured"] > 20
+
+
+def test_a_document_saved_by_0_1_0_opens_with_its_views_and_recomputes(gui):
+    out = step(gui, "legacy_document")
+    assert out["views"] == ["AccessibilityFeature:dscarver_wb.gui.accessibility_view.ViewProviderAccessibility",
+                            "ObjectFermatFinish:dscarver_wb.gui.finish_view.ViewProviderFermatFinish",
+                            "SetupsFeature:dscarver_wb.gui.setups_view.ViewProviderSetups"]
+    assert out["op_panel_pages"] == ["Heights", "Fermat finish"]
+    assert out["invalid"] == [] and out["runs"] == [1, 1, 1, 1]

@@ -17,6 +17,8 @@ from dscarver_wb.core.samples.models import blob, plate, spherical_cap
 from dscarver_wb.core.setups.decomposition import decompose
 from dscarver_wb.core.verify import gcode, measurement, planner
 
+pytestmark = pytest.mark.slow   # a quick loop leaves it out: pytest -m "not slow"
+
 BALL = Cutter.ball_end(4.0)
 R = BALL.ball_radius
 SCALLOP = 0.05

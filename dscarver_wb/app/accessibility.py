@@ -24,42 +24,45 @@ import FreeCAD
 
 from ..core.access.accessibility import Accessibility, AccessibilitySettings, analyse
 from ..core.access.cutter import Cutter
-from ..core.access.directions import SAMPLINGS
-from ..core.errors import DSCarverError, InputError
+from ..core.choices import SAMPLINGS
+from ..core.errors import InputError
 from . import progress
-from .feature import Stateless, add_properties, failed, has_result, write_result
+from .feature import ResultFeature, new_feature
 from .partmesh import mesh_from_object
 from .toolbits import cutter_from_tool_controller
 
 TYPE_NAME = "DSCarver Accessibility"
+_CUTTER, _SETTINGS = Cutter(), AccessibilitySettings()   # the defaults
 # (type, name, group, tooltip, default)
 INPUTS = [
     ("App::PropertyLink", "Part", "Part", "The part to analyse: a mesh or a Part shape, in mm", None),
     ("App::PropertyLink", "ToolController", "Cutter",
      "A CAM tool controller with a ball-end bit; when set, the ball, flute and shank sizes and the "
      "stickout are read from its tool", None),
-    ("App::PropertyLength", "BallDiameter", "Cutter", "Diameter of the ball-end cutter", 4.0),
-    ("App::PropertyLength", "FluteLength", "Cutter", "Length of the flutes, measured from the tip", 8.0),
-    ("App::PropertyLength", "ShankDiameter", "Cutter", "Diameter of the shank above the flutes", 4.0),
+    ("App::PropertyLength", "BallDiameter", "Cutter", "Diameter of the ball-end cutter", _CUTTER.diameter),
+    ("App::PropertyLength", "FluteLength", "Cutter", "Length of the flutes, measured from the tip", _CUTTER.flute_length),
+    ("App::PropertyLength", "ShankDiameter", "Cutter", "Diameter of the shank above the flutes", _CUTTER.shank_diameter),
     ("App::PropertyLength", "Stickout", "Cutter",
      "Length of the tool out of the holder (used with a holder; without one the shank counts as "
      "long as needed)", 0.0),
     ("App::PropertyLength", "HolderDiameter", "Cutter", "Diameter of the tool holder (0: no holder)", 0.0),
     ("App::PropertyLength", "HolderLength", "Cutter", "Length of the holder up to the spindle nose", 0.0),
-    ("App::PropertyInteger", "CellCount", "Sampling", "Number of surface cells (Voronoi cells)", 2000),
-    ("App::PropertyInteger", "DirectionCount", "Sampling", "Tool directions tried at each cell", 1000),
-    ("App::PropertyInteger", "OrientationCount", "Sampling", "Candidate object orientations", 1000),
+    ("App::PropertyInteger", "CellCount", "Sampling", "Number of surface cells (Voronoi cells)", _SETTINGS.cell_count),
+    ("App::PropertyInteger", "DirectionCount", "Sampling", "Tool directions tried at each cell", _SETTINGS.direction_count),
+    ("App::PropertyInteger", "OrientationCount", "Sampling", "Candidate object orientations", _SETTINGS.orientation_count),
     ("App::PropertyEnumeration", "OrientationSampling", "Sampling",
      "Orientations on the Gaussian sphere: uniform (Fibonacci) or random", None),
-    ("App::PropertyInteger", "Seed", "Sampling", "Seed of the cell sites and random orientations", 0),
+    ("App::PropertyInteger", "Seed", "Sampling", "Seed of the cell sites and random orientations", _SETTINGS.seed),
     ("App::PropertyAngle", "ConeAngle", "Machine",
-     "Largest angle between the tool axis and the surface normal (the paper: 90 degrees)", 90.0),
+     "Largest angle between the tool axis and the surface normal (the paper: 90 degrees)",
+     _SETTINGS.cone_angle),
     ("App::PropertyAngle", "TiltLimit", "Machine",
-     "Largest angle between the tool axis and the machine's vertical (cutter pointing down)", 90.0),
-    ("App::PropertyLength", "Clearance", "Machine", "Closer than this counts as touching", 0.01),
+     "Largest angle between the tool axis and the machine's vertical (cutter pointing down)",
+     _SETTINGS.tilt_limit),
+    ("App::PropertyLength", "Clearance", "Machine", "Closer than this counts as touching", _SETTINGS.clearance),
     ("App::PropertyBool", "OpenSurface", "Part",
      "The part is an open surface to finish (a relief on its stock): the cutter comes from its "
-     "front side; off, an open mesh is an error", False),
+     "front side; off, an open mesh is an error", _SETTINGS.open_surface),
     ("App::PropertyLength", "ReachTolerance", "Machine",
      "Most material the ball may leave on a point that counts as reached (0: a quarter of the "
      "ball radius)", 0.0),
@@ -76,20 +79,14 @@ RESULTS = [
     ("App::PropertyIntegerList", "OrientationReach", "Per orientation, how many cells it reaches"),
     ("App::PropertyString", "Report", "Summary of the analysis (JSON)"),
 ]
-SAMPLING_NAMES = [s.capitalize() for s in SAMPLINGS]
+ENUMERATIONS = {"OrientationSampling": SAMPLINGS.props}
 
 
-def _add_properties(obj) -> None:
-    add_properties(obj, INPUTS, RESULTS, SAMPLING_NAMES)
-
-
-class AccessibilityFeature(Stateless):
-    def __init__(self, obj):
-        _add_properties(obj)
-        obj.Proxy = self
-
-    def onDocumentRestored(self, obj):
-        _add_properties(obj)  # documents of older versions gain new properties
+class AccessibilityFeature(ResultFeature):
+    DSCARVER_KIND = "Accessibility"
+    TYPE_NAME = TYPE_NAME
+    NOUN = "accessibility analysis"
+    INPUTS, RESULTS, ENUMERATIONS = INPUTS, RESULTS, ENUMERATIONS
 
     def onChanged(self, obj, prop):
         if prop == "ToolController":
@@ -113,76 +110,38 @@ class AccessibilityFeature(Stateless):
     def settings(self, obj) -> AccessibilitySettings:
         return AccessibilitySettings(
             cell_count=obj.CellCount, direction_count=obj.DirectionCount,
-            orientation_count=obj.OrientationCount, sampling=obj.OrientationSampling.lower(),
+            orientation_count=obj.OrientationCount, sampling=SAMPLINGS.key(obj.OrientationSampling),
             seed=obj.Seed, cone_angle=obj.ConeAngle.Value, tilt_limit=obj.TiltLimit.Value,
             clearance=obj.Clearance.Value,
             reach_tolerance=obj.ReachTolerance.Value if obj.ReachTolerance.Value > 0 else None,
             open_surface=obj.OpenSurface)
 
-    def execute(self, obj):
-        try:
-            if obj.Part is None:
-                raise InputError("no part is linked", obj.Label,
-                                 "set the Part property to a mesh or a Part shape")
-            cutter = self.cutter(obj)
-            result = analyse(mesh_from_object(obj.Part), cutter, self.settings(obj),
-                             progress=lambda stage, fraction: progress.report(f"{obj.Label}: {stage}", fraction))
-        except DSCarverError as exc:
-            self._clear(obj)
-            raise failed(obj, exc) from None
-        self._store(obj, result)
+    # The result
+    def compute(self, obj) -> Accessibility:
+        if obj.Part is None:
+            raise InputError("no part is linked", obj.Label, "set the Part property to a mesh or a Part shape")
+        cutter = self.cutter(obj)
+        return analyse(mesh_from_object(obj.Part), cutter, self.settings(obj),
+                       progress=lambda stage, fraction: progress.report(f"{obj.Label}: {stage}", fraction))
 
-    # Results
-    def result(self, obj) -> Accessibility:
-        """The core result, read from the document's copy of ResultFile once and cached."""
-        cached = getattr(self, "_result", None)
-        if cached is not None and cached[0] == obj.ResultFile:
-            return cached[1]
-        if not has_result(obj):
-            raise InputError("the accessibility analysis has no results", obj.Label,
-                             "recompute it (and fix any error it reports)")
-        result = Accessibility.load(obj.ResultFile)
-        self._result = (obj.ResultFile, result)
-        return result
+    def summary(self, obj, result: Accessibility) -> dict:
+        return {"Cells": result.cell_count, "SurfaceArea": result.total_area,
+                "AccessibleArea": result.accessible_area, "InaccessibleArea": result.inaccessible_area,
+                "InaccessibleCells": int((~result.accessible).sum()),
+                "CellReach": [int(v) for v in result.reach],
+                "Orientations": [FreeCAD.Vector(*map(float, u)) for u in result.orientations],
+                "OrientationReach": [int(v) for v in result.orientation_reach],
+                "Report": json.dumps(result.summary())}
 
-    def _store(self, obj, result: Accessibility) -> None:
-        write_result(obj, result.to_bytes())
-        obj.Cells = result.cell_count
-        obj.SurfaceArea = result.total_area
-        obj.AccessibleArea = result.accessible_area
-        obj.InaccessibleArea = result.inaccessible_area
-        obj.InaccessibleCells = int((~result.accessible).sum())
-        obj.CellReach = [int(v) for v in result.reach]
-        obj.Orientations = [FreeCAD.Vector(*map(float, u)) for u in result.orientations]
-        obj.OrientationReach = [int(v) for v in result.orientation_reach]
-        obj.Report = json.dumps(result.summary())
-        self._result = (obj.ResultFile, result)
-
-    def _clear(self, obj) -> None:
-        self._result = None
-        write_result(obj, b"")
-        obj.Cells = 0
-        for name in ("SurfaceArea", "AccessibleArea", "InaccessibleArea"):
-            setattr(obj, name, 0.0)
-        obj.InaccessibleCells = 0
-        obj.CellReach, obj.Orientations, obj.OrientationReach = [], [], []
-        obj.Report = ""
+    def load(self, obj) -> Accessibility:
+        return Accessibility.load(obj.ResultFile)
 
 
 def create(document, part, name: str = "Accessibility", **values):
     """Add a `DSCarver Accessibility` object for `part` to `document`; `values` set its input
     properties by name (e.g. CellCount=500, BallDiameter=4.0). Not recomputed yet."""
-    obj = document.addObject("App::FeaturePython", name)
-    AccessibilityFeature(obj)
-    obj.Label = f"Accessibility of {part.Label}" if part is not None else TYPE_NAME
-    obj.Part = part
-    known = {entry[1] for entry in INPUTS}
-    for key, value in values.items():
-        if key not in known:
-            document.removeObject(obj.Name)
-            raise InputError(f"'{key}' is not a property of {TYPE_NAME}", name,
-                             "use one of: " + ", ".join(sorted(known)))
-        setattr(obj, key, value)
+    label = f"Accessibility of {part.Label}" if part is not None else TYPE_NAME
+    obj = new_feature(document, AccessibilityFeature, name, label, {"Part": part}, values)
     if FreeCAD.GuiUp:
         from ..gui.accessibility_view import ViewProviderAccessibility
 

@@ -19,12 +19,14 @@ import FreeCAD
 import numpy as np
 from scipy.spatial import ConvexHull
 
+from ..core.choices import KINEMATICS, POSTS
 from ..core.errors import InputError
 from ..core.setups.kinematics import program_frame
 from . import fermat_finish
-from .pathcompat import Path, PathJob, PathPostProcessor, PathToolBit, PathToolController, job_gui, tool_bit_folder
+from .feature import kind
+from .pathcompat import (Path, PathJob, PathPostProcessor, PathToolBit, PathToolController, job_gui,
+                         job_tool_controller, tool_bit_folder)
 
-POSTS = ("linuxcnc", "grbl")
 POST_ARGUMENTS = "--no-header --no-show-editor"   # no time stamp: equal inputs, equal programs
 
 
@@ -107,16 +109,10 @@ def create_job(document, name: str, model_points: np.ndarray, controller):
     stand_in = document.addObject("Part::Feature", f"{name}Model")
     stand_in.Shape = hull_solid(model_points)
     stand_in.Label = f"{name} model (convex hull of the part)"
-    # A Job without a template makes a default 5 mm end mill (a tool-bit body: seconds); hand it
-    # ours instead, the one tool controller this Job holds.
-    make_default = PathToolController.Create
-    PathToolController.Create = lambda *args, **kwargs: controller
-    try:
-        # FreeCAD's CAM commands (Post, Simulator, new operations) know Jobs by a Name that
-        # starts with "Job"; the Label is what users see.
+    # FreeCAD's CAM commands (Post, Simulator, new operations) know Jobs by a Name that starts
+    # with "Job"; the Label is what users see. The Job's one tool controller is ours.
+    with job_tool_controller(controller):
         job = PathJob.Create(f"Job{name}", [stand_in])
-    finally:
-        PathToolController.Create = make_default
     job.Label = name
     if FreeCAD.GuiUp and job.ViewObject is not None:
         attach_job_view(job)
@@ -143,8 +139,7 @@ def carve_jobs(document, setups_obj, controller_factory, kinematics: str, **op_v
     V = decomposition.accessibility.mesh.vertices
     diameter = decomposition.accessibility.cutter.diameter
     # With several decompositions in one document, Jobs and operations say whose they are.
-    others = [o for o in document.Objects if type(getattr(o, "Proxy", None)).__name__ == "SetupsFeature"
-              and o.Name != setups_obj.Name]
+    others = [o for o in document.Objects if kind(o) == "Setups" and o.Name != setups_obj.Name]
     part = getattr(setups_obj.Accessibility, "Part", None)
     suffix = f" of {part.Label}" if others and part is not None else ""
     # All Jobs first: creating a Job recomputes the document, which would run earlier operations.
@@ -172,7 +167,7 @@ def carve_jobs(document, setups_obj, controller_factory, kinematics: str, **op_v
                 continue
             op = fermat_finish.create(job, controller, setups=setups_obj, patch=k + 1,
                                       name=f"{plan.name}Patch{k + 1}", label_suffix=suffix,
-                                      Kinematics="XYZAC-TRT" if kinematics == "xyzac-trt" else "3-Axis",
+                                      Kinematics=KINEMATICS.prop(kinematics),
                                       **op_values)
             ops.append(op)
         built.append((plan, job, ops))
@@ -181,11 +176,11 @@ def carve_jobs(document, setups_obj, controller_factory, kinematics: str, **op_v
 
 def mark_job(job, setups_obj, plan_name: str, kinematics: str) -> None:
     """Remember which Setups object and plan a Job was made for (to find it again)."""
-    for kind, name, tip in [("App::PropertyLink", "DSCarverSetups", "The DSCarver Setups object this Job machines"),
+    for type_, name, tip in [("App::PropertyLink", "DSCarverSetups", "The DSCarver Setups object this Job machines"),
                             ("App::PropertyString", "DSCarverPlan", "Which of its setups (Setup1, ...)"),
                             ("App::PropertyString", "DSCarverKinematics", "xyzac-trt or 3-axis")]:
         if name not in job.PropertiesList:
-            job.addProperty(kind, name, "DSCarver", tip)
+            job.addProperty(type_, name, "DSCarver", tip)
             job.setEditorMode(name, 1)
     job.DSCarverSetups, job.DSCarverPlan, job.DSCarverKinematics = setups_obj, plan_name, kinematics
 
@@ -240,8 +235,7 @@ def post_objects(job) -> list:
 
 def post_job(job, post: str, filename: str) -> str:
     """Write the Job's program with FreeCAD's post-processor `post` to `filename`; return the text."""
-    if post not in POSTS:
-        raise InputError(f"unknown post-processor '{post}'", None, "choose " + " or ".join(POSTS))
+    post = POSTS.key(post)
     factory = getattr(PathPostProcessor, "PostProcessorFactory", None)
     if factory is not None:       # FreeCAD 1.0+: the post takes the Job (not run here: 0.20.2)
         job.PostProcessorArgs = POST_ARGUMENTS

@@ -20,52 +20,66 @@ from dataclasses import dataclass, field
 import FreeCAD
 import numpy as np
 
+from ..core.access.cutter import Cutter
+from ..core.choices import KINEMATICS, PATTERNS
 from ..core.errors import DSCarverError, InputError
-from ..core.setups.kinematics import KINEMATICS, setup_frame
+from ..core.finish.finishing import FinishSettings
+from ..core.geometry.mesh import mesh_digest
+from ..core.program.settings import ProgramSettings
+from ..core.setups.kinematics import setup_frame
+from ..results import (ResultFolder, WriteError, disk_full, folder_size, full_disk_error, nearly_full, sync_file,
+                       write_text)
 from . import accessibility, cam, fermat_finish, progress, setups
 from .partmesh import mesh_to_feature
 
 SHEET_FORMAT = "dscarver-setup-sheet/1"
 
 
+_CUTTER, _FINISH, _PROGRAM = Cutter(), FinishSettings(), ProgramSettings()   # the defaults
+
+
 @dataclass
 class CarveOptions:
-    cutter_diameter: float = 4.0
-    flute_length: float | None = None
+    """What `dscarver carve` (and the Carve panel) is asked: the cutter, the target, the pattern,
+    the programs' settings, and extra properties of the objects it makes. Defaults from the core
+    settings (Cutter, FinishSettings, ProgramSettings)."""
+    cutter_diameter: float = _CUTTER.diameter
+    flute_length: float | None = None       # None: Cutter.ball_end's rule
     shank_diameter: float | None = None
-    scallop: float = 0.02
-    pattern: str = "fermat"         # fermat, zigzag or contour (core.finishing.PATTERNS)
-    post: str = "linuxcnc"
-    kinematics: str = "xyzac-trt"
-    feed: float = 500.0             # mm/min, the paper's cutting feed
-    spindle: float = 12000.0
+    scallop: float = _FINISH.scallop
+    pattern: str = _FINISH.pattern          # a key of core.choices.PATTERNS
+    post: str = _PROGRAM.post
+    kinematics: str = _PROGRAM.kinematics
+    feed: float = _PROGRAM.feed             # mm/min, the paper's cutting feed
+    spindle: float = _PROGRAM.spindle
     accessibility: dict = field(default_factory=dict)   # extra Accessibility properties
     setups: dict = field(default_factory=dict)          # extra Setups properties
     finish: dict = field(default_factory=dict)          # extra Fermat Finish properties
 
     def check(self) -> None:
-        if self.kinematics not in KINEMATICS:
-            raise InputError(f"unknown kinematics '{self.kinematics}'", None, "choose " + " or ".join(KINEMATICS))
-        if self.pattern not in fermat_finish.PATTERN_OF.values():
-            raise InputError(f"unknown pattern '{self.pattern}'", None,
-                             "choose " + ", ".join(fermat_finish.PATTERN_OF.values()))
-        if self.post not in cam.POSTS:
-            raise InputError(f"unknown post-processor '{self.post}'", None, "choose " + " or ".join(cam.POSTS))
-        if not self.feed > 0 or not self.spindle > 0:
-            raise InputError("feed and spindle speed must be positive", None, "e.g. --feed 500")
+        """The InputError these options would fail with (the panel asks as the user types)."""
+        self.program()
+        PATTERNS.find(self.pattern)
+        self.cutter()
+
+    def program(self) -> ProgramSettings:
+        return ProgramSettings(feed=self.feed, spindle=self.spindle, post=self.post, kinematics=self.kinematics)
+
+    def cutter(self) -> Cutter:
+        return Cutter.ball_end(self.cutter_diameter, flute_length=self.flute_length,
+                               shank_diameter=self.shank_diameter)
 
     def op_values(self) -> dict:
         """Finishing-operation properties these options set."""
-        label = next(k for k, v in fermat_finish.PATTERN_OF.items() if v == self.pattern)
-        return {"ScallopHeight": self.scallop, "Pattern": label, **self.finish}
+        return {"ScallopHeight": self.scallop, "Pattern": PATTERNS.prop(self.pattern), **self.finish}
 
     @property
     def flutes(self) -> float:
-        return self.flute_length or 2.0 * self.cutter_diameter
+        return self.cutter().flute_length
 
     @property
     def shank(self) -> float:
-        return self.shank_diameter or self.cutter_diameter
+        return self.cutter().shank_diameter
 
 
 def controller_factory(document, options: CarveOptions):
@@ -85,6 +99,7 @@ def recompute(document, objects, listener=None) -> None:
     else:
         with progress.reporting(listener):
             document.recompute()
+    progress.check()    # a signal during the recompute: FreeCAD went on to the end, we stop here
     for obj in objects:
         if "Invalid" in obj.State:
             raise DSCarverError(obj.getStatusString())
@@ -100,6 +115,7 @@ class Carving:
     options: CarveOptions
     model: str
     timings: dict
+    digest: str = ""            # core.geometry.mesh.mesh_digest of the part as carved
 
 
 def carve_document(mesh, options: CarveOptions, listener=None, name: str = "DSCarver") -> Carving:
@@ -108,7 +124,9 @@ def carve_document(mesh, options: CarveOptions, listener=None, name: str = "DSCa
     document = FreeCAD.newDocument(name)
     try:
         part = mesh_to_feature(document, mesh, "Part")
-        return carve_part(document, part, options, listener, mesh.name)
+        carving = carve_part(document, part, options, listener, mesh.name)
+        carving.digest = mesh_digest(mesh.vertices, mesh.faces)
+        return carving
     except Exception:
         FreeCAD.closeDocument(document.Name)   # never leave a half-built document behind
         raise
@@ -168,23 +186,24 @@ def finish_document(mesh, axis, options: CarveOptions, listener=None, name: str 
         controller = controller_factory(document, options)(plan.name)
         job = cam.create_job(document, plan.name, mesh.vertices @ rotation.T + translation, controller)
         op = fermat_finish.create(job, controller, surface=surface, axis=axis, name="Setup1Surface",
-                                  Kinematics="3-Axis", **options.op_values())
+                                  Kinematics=KINEMATICS.prop("3-axis"), **options.op_values())
         started = time.perf_counter()
         recompute(document, [op], listener)
     except Exception:
         FreeCAD.closeDocument(document.Name)
         raise
     return Carving(document, surface, None, None, [(plan, job, [op])], options, mesh.name,
-                   {"toolpaths_s": time.perf_counter() - started})
+                   {"toolpaths_s": time.perf_counter() - started}, mesh_digest(mesh.vertices, mesh.faces))
 
 
 def _matrix(m) -> list:
     return [[round(float(v), 12) for v in row] for row in np.asarray(m)]
 
 
-def setup_sheet(carving: Carving, stem: str, model_file: str) -> dict:
+def setup_sheet(carving: Carving, stem: str, model_file: str, scale_to: float | None = None) -> dict:
     o = carving.options
     sheet = {"format": SHEET_FORMAT, "units": "mm", "model": os.path.basename(model_file),
+             "model_sha256": carving.digest, "scale_to": scale_to,
              "kinematics": o.kinematics if carving.setups is not None else "3-axis",
              "tool": {"shape": "ballend", "diameter": float(o.cutter_diameter),
                       "flute_length": float(o.flutes), "shank_diameter": float(o.shank)},
@@ -208,26 +227,53 @@ def setup_sheet(carving: Carving, stem: str, model_file: str) -> dict:
     return sheet
 
 
-def write_outputs(carving: Carving, out_dir: str, model_file: str, listener=None) -> dict:
-    """Programs, setup sheet, report and the document into `out_dir`; returns the report."""
-    os.makedirs(out_dir, exist_ok=True)
+def write_outputs(carving: Carving, folder, model_file: str, listener=None, scale_to: float | None = None) -> dict:
+    """Programs, setup sheet, report and the document, staged, checked and put in place as the
+    result in `folder` (a results.ResultFolder, or a folder's path) in one step; returns the
+    report. A full disk, a program without its end or a document that does not read back is a
+    WriteError, and the previous result stays as it was."""
+    if not isinstance(folder, ResultFolder):
+        folder = ResultFolder(folder)
     stem = os.path.splitext(os.path.basename(model_file))[0]
+    with folder.staging() as stage:
+        kept = folder_size(folder.target) if os.path.isdir(folder.target) else 0
+        try:
+            report, files = _write_staged(carving, stage, stem, model_file, listener, scale_to)
+        except OSError as exc:
+            if disk_full(exc):
+                raise full_disk_error(folder.parent, folder_size(stage), kept) from None
+            raise WriteError(f"cannot write the results: {exc.strerror}", exc.filename or stage,
+                             "check the disk and the folder, and run it again") from None
+        except WriteError:
+            if nearly_full(folder.parent):     # FreeCAD's save runs out of space without a word
+                raise full_disk_error(folder.parent, folder_size(stage), kept) from None
+            raise
+        if listener:
+            listener(f"putting the result in place ({folder.target})", 1.0)
+        with progress.deferred():
+            folder.commit(stage, files)
+    return report
+
+
+def _write_staged(carving: Carving, stage: str, stem: str, model_file: str, listener, scale_to) -> tuple:
     o = carving.options
     started = time.perf_counter()
     programs = []
     for k, (plan, job, ops) in enumerate(carving.jobs):
         if listener:
             listener(f"post-processing {plan.name} ({o.post})", k / max(1, len(carving.jobs)))
-        path = os.path.join(out_dir, f"{stem}-setup{k + 1}.nc")
+        name = f"{stem}-setup{k + 1}.nc"
+        path = os.path.join(stage, name)
         job.PostProcessor = o.post
         job.PostProcessorArgs = cam.POST_ARGUMENTS
         job.PostProcessorOutputFile = path
-        cam.post_job(job, o.post, path)
-        programs.append(path)
+        text = cam.post_job(job, o.post, path)
+        sync_file(path)
+        check_program(text, path)
+        programs.append(name)
     post_time = time.perf_counter() - started
-    sheet = setup_sheet(carving, stem, model_file)
-    with open(os.path.join(out_dir, f"{stem}-setups.json"), "w") as out:
-        json.dump(sheet, out, indent=2)
+    sheet = setup_sheet(carving, stem, model_file, scale_to)
+    write_text(os.path.join(stage, f"{stem}-setups.json"), json.dumps(sheet, indent=2))
     patches = []
     for plan, job, ops in carving.jobs:
         for op in ops:
@@ -244,12 +290,70 @@ def write_outputs(carving: Carving, out_dir: str, model_file: str, listener=None
               "unmachinable_area_mm2": sum(p["unmachinable_area_mm2"] for p in patches),
               "lifted_area_mm2": sum(p["lifted_area_mm2"] for p in patches),
               "inaccessible_area_mm2": sheet["inaccessible_area_mm2"],
+              "unassigned_area_mm2": sheet.get("unassigned_area_mm2", 0.0),
+              "area_mm2": unfinished_base_area(carving),
+              "inaccessible_regions": inaccessible_regions(carving),
               "timings_s": {**carving.timings, "post_s": post_time},
-              "programs": [os.path.basename(p) for p in programs], "patch_list": patches}
-    with open(os.path.join(out_dir, f"{stem}-report.json"), "w") as out:
-        json.dump(report, out, indent=2)
-    document_path = os.path.join(out_dir, f"{stem}.FCStd")
-    if os.path.exists(document_path):
-        os.remove(document_path)
-    carving.document.saveAs(document_path)
-    return report
+              "programs": programs, "patch_list": patches}
+    write_text(os.path.join(stage, f"{stem}-report.json"), json.dumps(report, indent=2))
+    document = f"{stem}.FCStd"
+    carving.document.saveAs(os.path.join(stage, document))
+    check_document(os.path.join(stage, document), [op for _, _, ops in carving.jobs for op in ops])
+    return report, programs + [f"{stem}-setups.json", f"{stem}-report.json", document]
+
+
+def unfinished_base_area(carving: Carving) -> float:
+    """The area the unfinished shares are of: the part's (the analysis'), or the surface's."""
+    if carving.analysis is not None:
+        return float(carving.analysis.SurfaceArea.Value)
+    return float(sum(json.loads(op.Report)["area_mm2"] for _, _, ops in carving.jobs for op in ops))
+
+
+def inaccessible_regions(carving: Carving, count: int = 5) -> list:
+    """The largest regions no orientation reaches (area, centre, reason), for the report."""
+    if carving.analysis is None:
+        return []
+    regions = carving.analysis.Proxy.result(carving.analysis).inaccessible_regions()[:count]
+    return [{k: v for k, v in r.items() if k != "cells"} | {"cells": len(r["cells"])} for r in regions]
+
+
+PROGRAM_ENDS = ("M2", "M02", "M30", "%")
+
+
+def check_program(text: str, path: str) -> None:
+    """A program must end with its program end (M2, M30 or %): a post cut short is no program."""
+    lines = [line.split(";")[0].strip() for line in text.splitlines()]
+    lines = [line for line in lines if line and not line.startswith("(")]
+    if not lines or lines[-1].split()[0].upper() not in PROGRAM_ENDS:
+        raise WriteError("the program does not end with its program end (M2, M30 or %)", path,
+                         "check the disk and the post-processor, and run it again")
+
+
+def check_document(path: str, ops: list) -> None:
+    """The saved document reads back: a sound zip whose Document.xml parses and whose operations'
+    paths are stored (FreeCAD does not report every failed write)."""
+    import xml.etree.ElementTree as ElementTree
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(path) as archive:
+            if archive.testzip() is not None:
+                raise zipfile.BadZipFile("a damaged member")
+            root = ElementTree.fromstring(archive.read("Document.xml"))
+            sizes = {info.filename: info.file_size for info in archive.infolist()}
+    except (OSError, KeyError, zipfile.BadZipFile, ElementTree.ParseError) as exc:
+        if isinstance(exc, OSError) and disk_full(exc):
+            raise
+        raise WriteError(f"the saved document does not read back ({exc})", path,
+                         "check the disk (is it full?) and run it again") from None
+    files = {}
+    for obj in root.iter("Object"):
+        for prop in obj.iter("Property"):
+            if prop.get("name") == "Path":
+                stored = prop.find("Path")
+                if stored is not None:
+                    files[obj.get("name")] = stored.get("file")
+    for op in ops:
+        if len(op.Path.Commands) and not sizes.get(files.get(op.Name), 0):
+            raise WriteError(f"the saved document holds no path for {op.Label}", path,
+                             "check the disk (is it full?) and run it again")

@@ -1,12 +1,21 @@
-"""What every DSCarver document object shares: declared properties, a stateless proxy, and the
-result file kept inside the document."""
+"""What every DSCarver document object shares: declared properties, a stateless proxy, and for
+the analyses (Accessibility, Setups) the result-feature contract: properties in, one core call,
+the result kept inside the document and summarised in read-only properties, errors to FreeCAD's
+error state with the old results cleared."""
 
 from __future__ import annotations
 
 import os
 import tempfile
 
+from ..core.errors import DSCarverError, InputError
+
 OUTPUT = 8 | 1  # Prop_Output | Prop_ReadOnly: results never trigger a recompute, users cannot edit
+# A result property's value when there is no result.
+EMPTY = {"App::PropertyInteger": 0, "App::PropertyArea": 0.0, "App::PropertyLength": 0.0,
+         "App::PropertyAngle": 0.0, "App::PropertyBool": False, "App::PropertyString": "",
+         "App::PropertyIntegerList": [], "App::PropertyFloatList": [], "App::PropertyVectorList": [],
+         "App::PropertyPlacementList": []}
 
 
 class Stateless:
@@ -26,20 +35,26 @@ class Stateless:
         return None
 
 
-def add_properties(obj, inputs, results, enumeration) -> None:
+def add_properties(obj, inputs, results, enumerations: dict, result_file: bool = True) -> None:
     """Inputs (type, name, group, tip, default) and read-only results (type, name, tip) that the
-    object lacks; `enumeration` lists the choices of its enumeration property."""
+    object lacks; `enumerations` maps each enumeration property to its choices."""
     for kind, name, group, tip, default in inputs:
         if name not in obj.PropertiesList:
             obj.addProperty(kind, name, group, tip)
             if kind == "App::PropertyEnumeration":
-                setattr(obj, name, enumeration)
+                setattr(obj, name, enumerations[name])
             elif default is not None:
                 setattr(obj, name, default)
     for kind, name, tip in results:
         if name not in obj.PropertiesList:
             obj.addProperty(kind, name, "Results", tip, OUTPUT)
-    obj.setEditorMode("ResultFile", 2)  # hidden: Python reads it through Proxy.result(obj)
+    if result_file:
+        obj.setEditorMode("ResultFile", 2)  # hidden: Python reads it through Proxy.result(obj)
+
+
+def kind(obj) -> str | None:
+    """'Accessibility', 'Setups' or 'FermatFinish' for DSCarver's objects, else None."""
+    return getattr(type(getattr(obj, "Proxy", None)), "DSCARVER_KIND", None)
 
 
 def write_result(obj, data: bytes) -> None:
@@ -67,3 +82,87 @@ def failed(obj, error):
 
     FreeCAD.Console.PrintError(f"{obj.Label}: {error}\n")
     return error.with_traceback(None)
+
+
+class ResultFeature(Stateless):
+    """A document object whose result is one core object kept in the document (ResultFile, an
+    .npz), so that a saved document reopens with its results and no recompute.
+
+    Subclasses give DSCARVER_KIND, NOUN (what the result is called in messages), INPUTS, RESULTS,
+    ENUMERATIONS and three methods: compute(obj) -> core result (one core call; DSCarverError
+    on bad input), summary(obj, result) -> {result property: value}, and load(obj) -> the
+    core result read back from ResultFile."""
+
+    DSCARVER_KIND = None
+    NOUN = "result"
+    INPUTS, RESULTS, ENUMERATIONS = [], [], {}
+
+    def __init__(self, obj):
+        add_properties(obj, self.INPUTS, self.RESULTS, self.ENUMERATIONS)
+        obj.Proxy = self
+
+    def onDocumentRestored(self, obj):
+        add_properties(obj, self.INPUTS, self.RESULTS, self.ENUMERATIONS)  # older documents gain new ones
+
+    def execute(self, obj):
+        try:
+            result = self.compute(obj)
+        except DSCarverError as exc:
+            self.clear(obj)
+            raise failed(obj, exc) from None
+        self.store(obj, result)
+
+    def result_key(self, obj):
+        """What the cached result depends on (its file, and the files of what it was loaded with)."""
+        return obj.ResultFile
+
+    def result(self, obj):
+        """The core result, read from the document's copy of ResultFile once and cached."""
+        cached = getattr(self, "_result", None)
+        key = self.result_key(obj)
+        if cached is not None and cached[0] == key:
+            return cached[1]
+        if not has_result(obj):
+            raise InputError(f"the {self.NOUN} has no results", obj.Label,
+                             "recompute it (and fix any error it reports)")
+        result = self.load(obj)
+        self._result = (key, result)
+        return result
+
+    def store(self, obj, result) -> None:
+        write_result(obj, result.to_bytes())
+        for name, value in self.summary(obj, result).items():
+            setattr(obj, name, value)
+        self._result = (self.result_key(obj), result)
+
+    def clear(self, obj) -> None:
+        self._result = None
+        write_result(obj, b"")
+        for kind_, name, _ in self.RESULTS:
+            if kind_ in EMPTY:
+                setattr(obj, name, EMPTY[kind_])
+
+    def compute(self, obj):
+        raise NotImplementedError
+
+    def summary(self, obj, result) -> dict:
+        raise NotImplementedError
+
+    def load(self, obj):
+        raise NotImplementedError
+
+
+def new_feature(document, proxy_class, name: str, label: str, links: dict, values: dict):
+    """Add an App::FeaturePython with `proxy_class` to `document`: links set first, then `values`
+    (input properties by name; an unknown name is an InputError and nothing is added)."""
+    known = {entry[1] for entry in proxy_class.INPUTS}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise InputError(f"'{unknown[0]}' is not a property of {proxy_class.TYPE_NAME}", name,
+                         "use one of: " + ", ".join(sorted(known)))
+    obj = document.addObject("App::FeaturePython", name)
+    proxy_class(obj)
+    obj.Label = label
+    for key, value in {**links, **values}.items():
+        setattr(obj, key, value)
+    return obj

@@ -6,40 +6,36 @@ write its G-code). One operation finishes one patch of a `DSCarver Setups` objec
 surface (a Mesh::Feature or Part faces) along a given tool axis. Its commands are in the program
 frame of its Job: for xyzac-trt the setup's fixture with the table at the patch's A and C, set by
 G0 moves before any cutting; for 3-axis a fixture of its own that turns the tool axis to +Z. The
-programmed X, Y, Z are the tool tip; the cutter comes down from ClearanceHeight along the tool
-axis, plunges from SafeHeight at the vertical feed and cuts the first run (the whole patch for a
-Fermat spiral). Between runs it rises by G0 to 2 mm above the height that clears the part along
-the traverse (at least SafeHeight), crosses, comes down to 2 mm above the next run and plunges at
-the vertical feed. After the last run it leaves along the axis.
+programmed X, Y, Z are the tool tip; the moves are core.program.motion's (approach from
+ClearanceHeight, plunge from SafeHeight, the runs, retractions that clear the part, leave).
 """
 
 from __future__ import annotations
 
-import contextlib
 import json
+from dataclasses import dataclass
 
 import FreeCAD
 import numpy as np
 
+from ..core.choices import KINEMATICS, PATTERNS, ZIGZAG_STEPOVERS
 from ..core.errors import DSCarverError, InputError
 from ..core.finish.finishing import FinishSettings, finish_surface, patch_surface
-from ..core.geometry.mesh import surface_area
+from ..core.geometry.mesh import TriMesh, surface_area
+from ..core.program.motion import APPROACH_MM, CUT, RAPID, finishing_moves
 from ..core.setups.kinematics import ac_angles, program_frame, setup_frame
 from . import progress
-from .feature import failed
+from .feature import add_properties, failed
 from .partmesh import mesh_from_object, mesh_from_shape
-from .pathcompat import Path, PathOp, PathSetupSheet, PathUtils
+from .pathcompat import Path, PathOp, PathSetupSheet, choosing_tool_controller
 from .setups import placement
 from .toolbits import cutter_from_tool_controller
 
 TYPE_NAME = "DSCarver Fermat Finish"
 OPERATION_NAME = "DSCarverFermatFinish"   # the op's name to FreeCAD's setup sheets
-PATTERNS = ["FermatSpiral", "ZigZag", "ContourParallel"]
-PATTERN_OF = {"FermatSpiral": "fermat", "ZigZag": "zigzag", "ContourParallel": "contour"}
-LABEL_OF = {"FermatSpiral": "Fermat finish", "ZigZag": "Zigzag finish", "ContourParallel": "Contour finish"}
-KINEMATICS = ["XYZAC-TRT", "3-Axis"]
 SURFACE_FRAMES = ["Fixture", "Job"]
-APPROACH_MM = 2.0      # SafeHeight above the entry point by default
+CLEARANCE_MARGIN_MM = 5.0   # ClearanceHeight above the height that clears the part, by default
+_DEFAULTS = FinishSettings()
 
 INPUTS = [
     ("App::PropertyLink", "Setups", "Patch", "The DSCarver Setups object whose patch this finishes", None),
@@ -57,7 +53,7 @@ INPUTS = [
     ("App::PropertyEnumeration", "Pattern", "Finish",
      "FermatSpiral: one continuous iso-scallop spiral; ZigZag: parallel passes in planes through the "
      "tool axis; ContourParallel: offsets of the patch boundary. All hold ScallopHeight", None),
-    ("App::PropertyLength", "ScallopHeight", "Finish", "Largest residual height between passes", 0.02),
+    ("App::PropertyLength", "ScallopHeight", "Finish", "Largest residual height between passes", _DEFAULTS.scallop),
     ("App::PropertyEnumeration", "ZigZagStepover", "Finish",
      "ZigZag: Scallop steps the planes so that ScallopHeight holds on the whole patch (dense on "
      "slopes); Constant steps them by the flat gap everywhere", None),
@@ -67,9 +63,10 @@ INPUTS = [
      "ZigZag: direction of the passes in this program's XY plane, from +X", 0.0),
     ("App::PropertyEnumeration", "Kinematics", "Finish",
      "XYZAC-TRT: table-tilting A/C machine, A/C positioned by G0; 3-Axis: no rotary words", None),
-    ("App::PropertyInteger", "HeatIterations", "Finish", "Rounds of the nonhomogeneous heat method", 3),
-    ("App::PropertyInteger", "RefineIterations", "Finish", "Path refinement iterations", 20),
-    ("App::PropertyLength", "PointSpacing", "Finish", "Distance between path points", 0.1),
+    ("App::PropertyInteger", "HeatIterations", "Finish", "Rounds of the nonhomogeneous heat method",
+     _DEFAULTS.heat_iterations),
+    ("App::PropertyInteger", "RefineIterations", "Finish", "Path refinement iterations", _DEFAULTS.refine_iterations),
+    ("App::PropertyLength", "PointSpacing", "Finish", "Distance between path points", _DEFAULTS.point_spacing),
 ]
 RESULTS = [
     ("App::PropertyLength", "PathLength", "Length of the cutting runs"),
@@ -84,14 +81,52 @@ RESULTS = [
     ("App::PropertyLength", "MaxLift", "Largest lift of a location above its contact"),
     ("App::PropertyString", "Report", "Summary of the path (JSON)"),
 ]
+ENUMERATIONS = {"Pattern": PATTERNS.props, "Kinematics": KINEMATICS.props,
+                "ZigZagStepover": ZIGZAG_STEPOVERS.props, "SurfaceFrame": SURFACE_FRAMES}
 
 
-def _enumerations():
-    return {"Pattern": PATTERNS, "Kinematics": KINEMATICS, "ZigZagStepover": ["Scallop", "Constant"],
-            "SurfaceFrame": SURFACE_FRAMES}
+@dataclass(frozen=True)
+class FinishPlan:
+    """What one operation finishes and in which frame, all in model coordinates: programmed
+    points are M m + b for model points m (the tool axis is program +Z); the fixture puts m at
+    rotation m + translation with the rotary axes at zero."""
+    surface: TriMesh            # the patch or surface to finish
+    part: TriMesh               # what the cutter must not touch
+    axis: np.ndarray            # tool axis, tip to spindle
+    a: float                    # table position, degrees (0 when the program has no rotary words)
+    c: float
+    rotary: bool                # the program positions the table (G0 A C)
+    M: np.ndarray
+    b: np.ndarray
+    rotation: np.ndarray
+    translation: np.ndarray
+    clear_height: float         # lowest tip height (program Z) clearing the part, table turning or not
+
+    @property
+    def kinematics(self) -> str:
+        return "xyzac-trt" if self.rotary else "3-axis"
+
+    def to_program(self, points: np.ndarray) -> np.ndarray:
+        return points @ self.M.T + self.b
+
+
+def make_plan(surface, part, axis, rotation, translation, a, c, kinematics, rotary) -> FinishPlan:
+    """The plan with its program frame computed once (core.setups.kinematics.program_frame) and
+    the height that clears the part: its top in the program frame, and with a turning table its
+    reach from the pivot."""
+    M, b, fixture_rotation, fixture_translation = program_frame(rotation, translation, a, c, kinematics,
+                                                                part.vertices)
+    V = part.vertices
+    top = float((V @ M.T + b)[:, 2].max())
+    if rotary:
+        top = max(top, float(np.linalg.norm(V @ fixture_rotation.T + fixture_translation, axis=1).max()))
+    return FinishPlan(surface, part, np.asarray(axis, float), float(a), float(c), rotary, M, b,
+                      fixture_rotation, fixture_translation, top)
 
 
 class ObjectFermatFinish(PathOp.ObjectOp):
+    DSCARVER_KIND = "FermatFinish"
+
     def opFeatures(self, obj):
         return PathOp.FeatureTool | PathOp.FeatureHeights | PathOp.FeatureCoolant
 
@@ -102,16 +137,7 @@ class ObjectFermatFinish(PathOp.ObjectOp):
         self._add_properties(obj)
 
     def _add_properties(self, obj):
-        for kind, name, group, tip, default in INPUTS:
-            if name not in obj.PropertiesList:
-                obj.addProperty(kind, name, group, tip)
-                if kind == "App::PropertyEnumeration":
-                    setattr(obj, name, _enumerations()[name])
-                elif default is not None:
-                    setattr(obj, name, default)
-        for kind, name, tip in RESULTS:
-            if name not in obj.PropertiesList:
-                obj.addProperty(kind, name, "Results", tip, 8 | 1)
+        add_properties(obj, INPUTS, RESULTS, ENUMERATIONS, result_file=False)
 
     def opSetDefaultValues(self, obj, job):
         # Heights are absolute Z in the program frame; set from the geometry by create().
@@ -133,10 +159,10 @@ class ObjectFermatFinish(PathOp.ObjectOp):
         if not obj.ZigZagAutoAngle:
             angle = np.radians(obj.ZigZagAngle.Value)
             direction = tuple(M.T @ [np.cos(angle), np.sin(angle), 0.0])
-        return FinishSettings(scallop=obj.ScallopHeight.Value, pattern=PATTERN_OF[obj.Pattern],
+        return FinishSettings(scallop=obj.ScallopHeight.Value, pattern=PATTERNS.key(obj.Pattern),
                               heat_iterations=obj.HeatIterations, refine_iterations=obj.RefineIterations,
                               point_spacing=obj.PointSpacing.Value, raster_direction=direction,
-                              zigzag_stepover=obj.ZigZagStepover.lower())
+                              zigzag_stepover=ZIGZAG_STEPOVERS.key(obj.ZigZagStepover))
 
     def cutter(self, obj):
         if obj.ToolController is None:
@@ -164,30 +190,31 @@ class ObjectFermatFinish(PathOp.ObjectOp):
             raise InputError("SurfaceAxis has no length", obj.Label, "give the tool axis, e.g. (0, 0, 1)")
         axis /= np.linalg.norm(axis)
         # The Job's frame: the table (A, C) turns the axis to +Z; 3-axis cannot turn it.
-        if obj.SurfaceFrame == "Job" and obj.Kinematics != "XYZAC-TRT" and ac_angles(axis)[0] > 1e-6:
+        if obj.SurfaceFrame == "Job" and KINEMATICS.key(obj.Kinematics) != "xyzac-trt" and ac_angles(axis)[0] > 1e-6:
             raise InputError(f"a 3-axis program in the Job's frame cuts along +Z, not along SurfaceAxis "
                              f"({axis[0]:.3f}, {axis[1]:.3f}, {axis[2]:.3f})", obj.Label,
                              "set SurfaceAxis to (0, 0, 1), Kinematics to XYZAC-TRT, or SurfaceFrame to Fixture")
         return axis
 
-    def plan(self, obj):
-        """(surface, part, axis, fixture rotation, translation, A, C, kinematics) of what to
-        finish, model coordinates."""
-        kinematics = obj.Kinematics.lower()
+    def plan(self, obj) -> FinishPlan:
+        """What to finish and its program frame (FinishPlan)."""
+        kinematics = KINEMATICS.key(obj.Kinematics)
         axis = self.surface_axis(obj)
         if obj.Surface is not None:
             surface = surface_mesh(obj.Surface)
             if obj.SurfaceFrame == "Fixture":
                 rotation, translation = setup_frame(axis, surface.vertices)
-                return surface, surface, axis, rotation, translation, 0.0, 0.0, kinematics
+                return make_plan(surface, surface, axis, rotation, translation, 0.0, 0.0, kinematics,
+                                 kinematics == "xyzac-trt")
+            # The Job's frame: the document's coordinates, the table turned to the axis if needed.
             a, c = ac_angles(axis)
-            return surface, surface, axis, np.eye(3), np.zeros(3), a, c, "xyzac-trt" if a > 1e-6 else "job"
+            return make_plan(surface, surface, axis, np.eye(3), np.zeros(3), a, c, "xyzac-trt", a > 1e-6)
         decomposition = obj.Setups.Proxy.result(obj.Setups)
         patch = decomposition.patches[obj.Patch - 1]
         setup = decomposition.setups[patch.setup]
-        acc = decomposition.accessibility
-        return (patch_surface(decomposition, obj.Patch - 1), acc.mesh, patch.axis, setup.rotation,
-                setup.translation, patch.a_deg, patch.c_deg, kinematics)
+        return make_plan(patch_surface(decomposition, obj.Patch - 1), decomposition.accessibility.mesh,
+                         patch.axis, setup.rotation, setup.translation, patch.a_deg, patch.c_deg, kinematics,
+                         kinematics == "xyzac-trt")
 
     # --- execution
     def opExecute(self, obj):
@@ -200,30 +227,28 @@ class ObjectFermatFinish(PathOp.ObjectOp):
             raise failed(obj, exc) from None
 
     def _execute(self, obj):
-        surface, part, axis, rotation, translation, a, c, kinematics = self.plan(obj)
+        plan = self.plan(obj)
         cutter = self.cutter(obj)
         self._check_tool(obj, cutter)
-        M, b, fixture_rotation, fixture_translation = _program_frame(rotation, translation, a, c,
-                                                                     kinematics, part.vertices)
-        result = finish_surface(surface, axis, cutter, self.settings(obj, M), part=part,
+        result = finish_surface(plan.surface, plan.axis, cutter, self.settings(obj, plan.M), part=plan.part,
                                 progress=lambda stage, fraction: progress.report(f"{obj.Label}: {stage}", fraction))
-        tips = result.locations.tips @ M.T + b
-        needed = _clear_height(part.vertices, M, b, fixture_rotation, fixture_translation, kinematics)
+        entry = plan.to_program(result.locations.tips[:1])[0]
         clearance, safe = obj.ClearanceHeight.Value, obj.SafeHeight.Value
-        if clearance < needed:
-            raise InputError(f"ClearanceHeight {clearance:g} mm is too low: the part reaches {needed:.3f} mm "
-                             + ("while the table turns" if kinematics == "xyzac-trt" else "in this program's frame"),
-                             obj.Label, f"set ClearanceHeight to at least {needed + 5.0:.1f} mm")
-        if not tips[0, 2] < safe <= clearance:
+        if clearance < plan.clear_height:
+            raise InputError(f"ClearanceHeight {clearance:g} mm is too low: the part reaches "
+                             f"{plan.clear_height:.3f} mm "
+                             + ("while the table turns" if plan.rotary else "in this program's frame"),
+                             obj.Label, f"set ClearanceHeight to at least {plan.clear_height + CLEARANCE_MARGIN_MM:.1f} mm")
+        if not entry[2] < safe <= clearance:
             raise InputError(f"SafeHeight {safe:g} mm must lie between the entry point "
-                             f"({tips[0, 2]:.3f} mm) and ClearanceHeight ({clearance:g} mm)", obj.Label,
-                             f"set SafeHeight to about {tips[0, 2] + APPROACH_MM:.1f} mm")
-        self._emit(obj, result, M, b, a, c, kinematics, clearance, safe)
+                             f"({entry[2]:.3f} mm) and ClearanceHeight ({clearance:g} mm)", obj.Label,
+                             f"set SafeHeight to about {entry[2] + APPROACH_MM:.1f} mm")
+        self._emit(obj, result, plan, clearance, safe)
         self.path = result          # in memory, for measuring (not saved with the document)
         # Model -> fixture coordinates: where FreeCAD draws this path (its viewer undoes the
         # A/C words) and where the Job's model lies.
-        self.frame = (fixture_rotation, fixture_translation)
-        self._store(obj, result, a, c, kinematics, fixture_rotation, fixture_translation, len(surface.faces))
+        self.frame = (plan.rotation, plan.translation)
+        self._store(obj, result, plan)
 
     def _check_tool(self, obj, cutter):
         if not obj.Surface and obj.Setups is not None:
@@ -234,42 +259,35 @@ class ObjectFermatFinish(PathOp.ObjectOp):
                                  obj.Label, "pick the matching tool controller, or recompute the "
                                  "analysis for this tool (link it as its ToolController)")
 
-    def _emit(self, obj, result, M, b, a, c, kinematics, clearance, safe):
-        add = self.commandlist.append
-        runs = [tips @ M.T + b for tips in result.runs("tips")]
+    def _emit(self, obj, result, plan: FinishPlan, clearance: float, safe: float):
+        runs = [plan.to_program(tips) for tips in result.runs("tips")]
         # Heights along the tool axis are program Z minus b_z (M's last row is the axis).
-        traverses = [min(clearance, max(safe, h + b[2] + APPROACH_MM)) for h in result.link_heights]
-        add(Path.Command(f"(DSCarver {LABEL_OF[obj.Pattern].lower()}: scallop {obj.ScallopHeight.Value:g} mm, "
-                         f"{result.length:.1f} mm, {len(runs)} cutting run{'s' if len(runs) > 1 else ''})"))
-        add(Path.Command("G0", {"Z": clearance}))
-        if kinematics == "xyzac-trt":
-            add(Path.Command(f"(tilt the table: A {a:.3f} C {c:.3f})"))
-            add(Path.Command("G0", {"A": round(a, 4), "C": round(c, 4)}))
-        feed = self.horizFeed
-        for k, run in enumerate(runs):
-            x0, y0, z0 = (float(v) for v in run[0])
-            if k == 0:
-                add(Path.Command("G0", {"X": x0, "Y": y0}))
-                add(Path.Command("G0", {"Z": safe}))
-            else:
-                add(Path.Command("G0", {"Z": traverses[k - 1]}))
-                add(Path.Command("G0", {"X": x0, "Y": y0}))
-                add(Path.Command("G0", {"Z": min(traverses[k - 1], z0 + APPROACH_MM)}))
-            add(Path.Command("G1", {"Z": z0, "F": self.vertFeed}))
-            for x, y, z in run[1:].tolist():
-                add(Path.Command("G1", {"X": x, "Y": y, "Z": z, "F": feed}))
-        add(Path.Command("G1", {"Z": max(safe, float(runs[-1][-1, 2]) + APPROACH_MM), "F": self.vertFeed}))
+        heights = [h + plan.b[2] for h in result.link_heights]
+        add = self.commandlist.append
+        count = len(runs)
+        add(Path.Command(f"(DSCarver {PATTERNS.find(obj.Pattern).noun.lower()}: scallop "
+                         f"{obj.ScallopHeight.Value:g} mm, {result.length:.1f} mm, {count} cutting "
+                         f"run{'s' if count > 1 else ''})"))
+        table = (plan.a, plan.c) if plan.rotary else None
+        feeds = {CUT: self.horizFeed}
+        for move in finishing_moves(runs, heights, clearance, safe, table):
+            if move.a is not None:
+                add(Path.Command(f"(tilt the table: A {plan.a:.3f} C {plan.c:.3f})"))
+            words = move.words()
+            if move.kind != RAPID:
+                words["F"] = feeds.get(move.kind, self.vertFeed)
+            add(Path.Command("G0" if move.kind == RAPID else "G1", words))
 
-    def _store(self, obj, result, a, c, kinematics, rotation, translation, faces):
+    def _store(self, obj, result, plan: FinishPlan):
         summary = result.summary()
-        summary.update({"a_deg": a, "c_deg": c, "kinematics": "3-axis" if kinematics == "job" else kinematics,
-                        "axis": result.axis.tolist(), "faces": int(faces),
+        summary.update({"a_deg": plan.a, "c_deg": plan.c, "kinematics": plan.kinematics,
+                        "axis": result.axis.tolist(), "faces": int(len(plan.surface.faces)),
                         "area_mm2": surface_area(result.surface.vertices, result.surface.faces)})
         obj.PathLength = result.length
         obj.CuttingRuns = result.cutting_runs
         obj.Points = result.locations.count
-        obj.AAngle, obj.CAngle = (a, c) if kinematics == "xyzac-trt" else (0.0, 0.0)
-        obj.FixturePlacement = placement(rotation, translation)
+        obj.AAngle, obj.CAngle = (plan.a, plan.c) if plan.rotary else (0.0, 0.0)
+        obj.FixturePlacement = placement(plan.rotation, plan.translation)
         obj.UnmachinableArea = result.unmachinable_area
         obj.LiftedArea = result.lifted_area
         obj.MaxLift = result.max_lift
@@ -305,8 +323,8 @@ def create(job, tool_controller, setups=None, patch: int = 1, surface=None, axis
            name: str = "FermatFinish", label_suffix: str = "", **values):
     """Add a finishing operation to `job` for patch `patch` (1-based) of `setups`, or for an open
     `surface` along `axis`; `values` set its inputs (ScallopHeight=0.02, Kinematics="3-Axis").
-    Heights come from the part: clearance 5 mm above its top in the program frame, the plunge
-    from 2 mm above the entry. Not recomputed yet."""
+    Heights come from the part: clearance 5 mm above what clears it in the program frame, the
+    plunge from 2 mm above the entry. Not recomputed yet."""
     known = {entry[1] for entry in INPUTS}
     unknown = sorted(set(values) - known)
     if unknown:
@@ -314,7 +332,7 @@ def create(job, tool_controller, setups=None, patch: int = 1, surface=None, axis
                          "use one of: " + ", ".join(sorted(known)))
     document = job.Document
     obj = document.addObject("Path::FeaturePython", name)
-    with _choosing(tool_controller):
+    with choosing_tool_controller(tool_controller):
         obj.Proxy = ObjectFermatFinish(obj, OPERATION_NAME, job)
     obj.ToolController = tool_controller
     obj.Setups, obj.Patch = setups, int(patch)
@@ -322,7 +340,7 @@ def create(job, tool_controller, setups=None, patch: int = 1, surface=None, axis
     obj.SurfaceAxis = FreeCAD.Vector(*map(float, axis))
     for key, value in values.items():
         setattr(obj, key, value)
-    what = LABEL_OF[obj.Pattern]
+    what = PATTERNS.find(obj.Pattern).noun
     obj.Label = (f"{what} patch {patch}" if surface is None else f"{what} {obj.Surface[0].Label}") + label_suffix
     set_default_heights(obj)
     _attach_view(obj)
@@ -343,57 +361,14 @@ def surface_mesh(link):
     return mesh_from_shape(picked, f"{obj.Label} {', '.join(faces)}")
 
 
-class _Chooser:
-    """Stands in for FreeCAD's PathUtils.UserInput while an operation is created: with several
-    tool controllers in the document and no GUI, FreeCAD's own choice ends in an UnboundLocalError
-    (0.20); this picks the one asked for."""
-
-    def __init__(self, controller):
-        self.controller = controller
-
-    def selectedToolController(self):
-        return self.controller
-
-    def chooseToolController(self, controllers):
-        return self.controller
-
-
-@contextlib.contextmanager
-def _choosing(controller):
-    saved = getattr(PathUtils, "UserInput", None)
-    PathUtils.UserInput = _Chooser(controller)
-    try:
-        yield
-    finally:
-        PathUtils.UserInput = saved
-
-
 def set_default_heights(obj) -> None:
-    """ClearanceHeight 5 mm above what clears the part (_clear_height); SafeHeight 2 mm above the
-    highest point of the finished surface (the tip at the entry lies at or below it)."""
-    surface, part, axis, rotation, translation, a, c, kinematics = obj.Proxy.plan(obj)
-    M, b, fixture_rotation, fixture_translation = _program_frame(rotation, translation, a, c, kinematics,
-                                                                 part.vertices)
-    clearance = _clear_height(part.vertices, M, b, fixture_rotation, fixture_translation, kinematics) + 5.0
-    patch_top = float((surface.vertices @ M.T + b)[:, 2].max())
+    """ClearanceHeight 5 mm above what clears the part (FinishPlan.clear_height); SafeHeight 2 mm
+    above the highest point of the finished surface (the tip at the entry lies at or below it)."""
+    plan = obj.Proxy.plan(obj)
+    clearance = plan.clear_height + CLEARANCE_MARGIN_MM
+    patch_top = float(plan.to_program(plan.surface.vertices)[:, 2].max())
     obj.ClearanceHeight = clearance
     obj.SafeHeight = min(patch_top + APPROACH_MM, clearance)
-
-
-def _program_frame(rotation, translation, a, c, kinematics, V):
-    """core.kinematics.program_frame; "job" (a Surface in the Job's frame along +Z) is the
-    identity, as a table at A = C = 0."""
-    return program_frame(rotation, translation, a, c, "xyzac-trt" if kinematics == "job" else kinematics, V)
-
-
-def _clear_height(V, M, b, fixture_rotation, fixture_translation, kinematics) -> float:
-    """The lowest tip height that clears the part: its top in the program frame; with a tilting
-    table the part's reach from the pivot, since the table turns between operations."""
-    top = float((V @ M.T + b)[:, 2].max())
-    if kinematics != "xyzac-trt":
-        return top
-    radius = float(np.linalg.norm(V @ fixture_rotation.T + fixture_translation, axis=1).max())
-    return max(top, radius)
 
 
 # Known to FreeCAD's setup sheets like its own operations (defaults per Job, templates).

@@ -5,7 +5,7 @@ alpha, boundary smoothing; results as read-only properties (counts, per setup it
 fixture placement, per patch its setup, area and tool axis with A/C angles) and the whole result
 inside the document. From Python or a macro:
 
-    setups = obj.Proxy.result(obj)          # core.decomposition.Decomposition
+    setups = obj.Proxy.result(obj)          # core.setups.decomposition.Decomposition
     setups.setups[0].rotation, setups.setups[0].translation   # part -> machine table
     setups.patches[3].axis, setups.patches[3].a_deg, setups.patches[3].c_deg
     setups.patch_faces(3)                   # faces of the (refined) part mesh in patch 3
@@ -17,27 +17,31 @@ import json
 
 import FreeCAD
 
-from ..core.errors import DSCarverError, InputError
-from ..core.setups.decomposition import SOLVERS, Decomposition, DecompositionSettings, decompose
+from ..core.choices import SOLVERS
+from ..core.errors import InputError
+from ..core.setups.decomposition import Decomposition, DecompositionSettings, decompose
 from . import progress
-from .feature import Stateless, add_properties, failed, has_result, write_result
+from .feature import ResultFeature, kind, new_feature
 
 TYPE_NAME = "DSCarver Setups"
+_SETTINGS = DecompositionSettings()   # the defaults
 INPUTS = [
     ("App::PropertyLink", "Accessibility", "Base", "The DSCarver Accessibility analysis to decompose", None),
     ("App::PropertyEnumeration", "Solver", "Setups",
      "Exact: the fewest setups, proven by an integer program (HiGHS); Greedy: Chvatal's greedy", None),
     ("App::PropertyInteger", "Alternatives", "Setups",
-     "Further minimum setup choices tried; the one giving the fewest patches is kept", 6),
+     "Further minimum setup choices tried; the one giving the fewest patches is kept", _SETTINGS.alternatives),
     ("App::PropertyFloat", "Alpha", "Patches",
-     "Weight of low curvature along boundaries between setups (the paper: 100)", 100.0),
-    ("App::PropertyFloat", "Smoothness", "Patches", "Weight of short boundaries between patches", 0.2),
-    ("App::PropertyInteger", "BoundarySmoothing", "Patches", "Passes of boundary smoothing", 2),
+     "Weight of low curvature along boundaries between setups (the paper: 100)", _SETTINGS.alpha),
+    ("App::PropertyFloat", "Smoothness", "Patches", "Weight of short boundaries between patches",
+     _SETTINGS.smoothness),
+    ("App::PropertyInteger", "BoundarySmoothing", "Patches", "Passes of boundary smoothing",
+     _SETTINGS.boundary_smoothing),
     ("App::PropertyInteger", "MinPatchCells", "Patches",
-     "Patches with fewer cells join a neighbouring patch that can take them", 4),
+     "Patches with fewer cells join a neighbouring patch that can take them", _SETTINGS.min_patch_cells),
     ("App::PropertyBool", "KeepSpecks", "Patches",
      "Keep small patches no neighbour can take as patches of their own (else they are reported "
-     "as left unfinished)", False),
+     "as left unfinished)", _SETTINGS.keep_specks),
 ]
 RESULTS = [
     ("App::PropertyFileIncluded", "ResultFile", "The whole result, kept in the document (.npz)"),
@@ -56,11 +60,7 @@ RESULTS = [
     ("App::PropertyArea", "UnfinishedArea", "Reachable area no patch holds (isolated specks)"),
     ("App::PropertyString", "Report", "Summary of the decomposition (JSON)"),
 ]
-SOLVER_NAMES = [s.capitalize() for s in SOLVERS]
-
-
-def _add_properties(obj) -> None:
-    add_properties(obj, INPUTS, RESULTS, SOLVER_NAMES)
+ENUMERATIONS = {"Solver": SOLVERS.props}
 
 
 def placement(rotation, translation):
@@ -70,23 +70,21 @@ def placement(rotation, translation):
     return FreeCAD.Placement(m)
 
 
-class SetupsFeature(Stateless):
-    def __init__(self, obj):
-        _add_properties(obj)
-        obj.Proxy = self
-
-    def onDocumentRestored(self, obj):
-        _add_properties(obj)
+class SetupsFeature(ResultFeature):
+    DSCARVER_KIND = "Setups"
+    TYPE_NAME = TYPE_NAME
+    NOUN = "setup decomposition"
+    INPUTS, RESULTS, ENUMERATIONS = INPUTS, RESULTS, ENUMERATIONS
 
     def settings(self, obj) -> DecompositionSettings:
-        return DecompositionSettings(solver=obj.Solver.lower(), alternatives=obj.Alternatives,
+        return DecompositionSettings(solver=SOLVERS.key(obj.Solver), alternatives=obj.Alternatives,
                                      alpha=obj.Alpha, smoothness=obj.Smoothness,
                                      boundary_smoothing=obj.BoundarySmoothing,
                                      min_patch_cells=obj.MinPatchCells, keep_specks=obj.KeepSpecks)
 
     def _accessibility(self, obj):
         source = obj.Accessibility
-        if source is None or not hasattr(getattr(source, "Proxy", None), "result"):
+        if source is None or kind(source) != "Accessibility":
             raise InputError("no DSCarver Accessibility object is linked", obj.Label,
                              "set the Accessibility property to an accessibility analysis")
         if "Invalid" in source.State:
@@ -94,73 +92,35 @@ class SetupsFeature(Stateless):
                              obj.Label, "fix the accessibility analysis first")
         return source.Proxy.result(source)
 
-    def execute(self, obj):
-        try:
-            result = decompose(self._accessibility(obj), self.settings(obj),
-                               progress=lambda stage, fraction: progress.report(f"{obj.Label}: {stage}", fraction))
-        except DSCarverError as exc:
-            self._clear(obj)
-            raise failed(obj, exc) from None
-        self._store(obj, result)
+    def compute(self, obj) -> Decomposition:
+        return decompose(self._accessibility(obj), self.settings(obj),
+                         progress=lambda stage, fraction: progress.report(f"{obj.Label}: {stage}", fraction))
 
-    def result(self, obj) -> Decomposition:
-        cached = getattr(self, "_result", None)
-        key = (obj.ResultFile, obj.Accessibility.ResultFile if obj.Accessibility else None)
-        if cached is not None and cached[0] == key:
-            return cached[1]
-        if not has_result(obj):
-            raise InputError("the setup decomposition has no results", obj.Label,
-                             "recompute it (and fix any error it reports)")
-        result = Decomposition.load(obj.ResultFile, self._accessibility(obj))
-        self._result = (key, result)
-        return result
+    def result_key(self, obj):
+        return (obj.ResultFile, obj.Accessibility.ResultFile if obj.Accessibility else None)
 
-    def _store(self, obj, result: Decomposition) -> None:
-        write_result(obj, result.to_bytes())
+    def load(self, obj) -> Decomposition:
+        return Decomposition.load(obj.ResultFile, self._accessibility(obj))
+
+    def summary(self, obj, result: Decomposition) -> dict:
         summary = result.summary()
-        obj.SetupCount = len(result.setups)
-        obj.PatchCount = len(result.patches)
-        obj.GreedySetups = summary["greedy_setups"]
-        obj.ExactSetups = summary["exact_setups"] or 0
-        obj.ProvenMinimum = summary["proven_minimum"]
-        obj.SetupUp = [FreeCAD.Vector(*map(float, s.up)) for s in result.setups]
-        obj.SetupPlacements = [placement(s.rotation, s.translation) for s in result.setups]
-        obj.PatchSetup = [p.setup for p in result.patches]
-        obj.PatchArea = [p.area for p in result.patches]
-        obj.PatchAxis = [FreeCAD.Vector(*map(float, p.axis)) for p in result.patches]
-        obj.PatchA = [p.a_deg for p in result.patches]
-        obj.PatchC = [p.c_deg for p in result.patches]
-        obj.UnfinishedArea = summary["unassigned_area"]
-        obj.Report = json.dumps(summary)
-        self._result = ((obj.ResultFile, obj.Accessibility.ResultFile), result)
-
-    def _clear(self, obj) -> None:
-        self._result = None
-        write_result(obj, b"")
-        for name in ("SetupCount", "PatchCount", "GreedySetups", "ExactSetups"):
-            setattr(obj, name, 0)
-        obj.ProvenMinimum = False
-        obj.SetupUp, obj.SetupPlacements = [], []
-        obj.PatchSetup, obj.PatchArea, obj.PatchAxis, obj.PatchA, obj.PatchC = [], [], [], [], []
-        obj.UnfinishedArea = 0.0
-        obj.Report = ""
+        return {"SetupCount": len(result.setups), "PatchCount": len(result.patches),
+                "GreedySetups": summary["greedy_setups"], "ExactSetups": summary["exact_setups"] or 0,
+                "ProvenMinimum": summary["proven_minimum"],
+                "SetupUp": [FreeCAD.Vector(*map(float, s.up)) for s in result.setups],
+                "SetupPlacements": [placement(s.rotation, s.translation) for s in result.setups],
+                "PatchSetup": [p.setup for p in result.patches], "PatchArea": [p.area for p in result.patches],
+                "PatchAxis": [FreeCAD.Vector(*map(float, p.axis)) for p in result.patches],
+                "PatchA": [p.a_deg for p in result.patches], "PatchC": [p.c_deg for p in result.patches],
+                "UnfinishedArea": summary["unassigned_area"], "Report": json.dumps(summary)}
 
 
 def create(document, accessibility, name: str = "Setups", **values):
     """Add a `DSCarver Setups` object decomposing `accessibility`; `values` set its input
     properties by name (e.g. Solver="Greedy"). Not recomputed yet."""
-    known = {entry[1] for entry in INPUTS}
-    unknown = sorted(set(values) - known)
-    if unknown:
-        raise InputError(f"'{unknown[0]}' is not a property of {TYPE_NAME}", name,
-                         "use one of: " + ", ".join(sorted(known)))
-    obj = document.addObject("App::FeaturePython", name)
-    SetupsFeature(obj)
-    obj.Label = f"Setups of {accessibility.Part.Label}" if accessibility is not None and \
-        getattr(accessibility, "Part", None) is not None else TYPE_NAME
-    obj.Accessibility = accessibility
-    for key, value in values.items():
-        setattr(obj, key, value)
+    part = getattr(accessibility, "Part", None) if accessibility is not None else None
+    label = f"Setups of {part.Label}" if part is not None else TYPE_NAME
+    obj = new_feature(document, SetupsFeature, name, label, {"Accessibility": accessibility}, values)
     if FreeCAD.GuiUp:
         from ..gui.setups_view import ViewProviderSetups
 

@@ -34,10 +34,10 @@ def cutter_from_tool_controller(controller, holder_diameter: float = 0.0, holder
                          "DSCarver finishes with ball-end cutters: pick a tool controller whose bit "
                          "uses the ballend shape")
     diameter = _mm(tool.Diameter)
-    flutes = _mm(getattr(tool, "CuttingEdgeHeight", 0.0)) or 2.0 * diameter
-    shank = _mm(getattr(tool, "ShankDiameter", 0.0)) or diameter
+    flutes = _mm(getattr(tool, "CuttingEdgeHeight", 0.0)) or None
     length = _mm(getattr(tool, "Length", 0.0))
     stickout = length if holder_diameter > 0 and length > 0 else math.inf
-    return Cutter(ball_radius=diameter / 2.0, flute_length=max(flutes, diameter / 2.0),
-                  shank_diameter=shank, stickout=stickout, holder_diameter=holder_diameter,
-                  holder_length=holder_length, name=f"{label} ({getattr(tool, 'Label', 'tool')})")
+    return Cutter.ball_end(diameter, flute_length=max(flutes, diameter / 2.0) if flutes else None,
+                           shank_diameter=_mm(getattr(tool, "ShankDiameter", 0.0)) or None, stickout=stickout,
+                           holder_diameter=holder_diameter, holder_length=holder_length,
+                           name=f"{label} ({getattr(tool, 'Label', 'tool')})")

@@ -43,3 +43,11 @@ class MeshError(InputError):
 
 class Cancelled(DSCarverError):
     """The user stopped a long computation (FreeCAD's progress indicator, Esc)."""
+
+
+class Interrupted(Cancelled):
+    """The run was stopped by a signal (Ctrl-C: SIGINT, or SIGTERM); the command exits 128 + it."""
+
+    def __init__(self, signal_number: int, name: str):
+        self.signal_number = signal_number
+        super().__init__(f"interrupted ({name})", None, "run it again; nothing was written")

@@ -16,6 +16,7 @@ from ..colours import residual_colours
 from ..core.finish.scallop import check_scallop
 from ..core.verify.measurement import scallop_map
 from ..environment import resource
+from . import translate
 from .accessibility_view import face_set
 from .panels import Fields, MessageArea, load_form, problem_of
 
@@ -42,7 +43,7 @@ class FinishPage(PathOpGui.TaskPanelPage):
             self.form.findChild(QtCore.QObject, name).setEnabled(surface)
 
     def getTitle(self, obj):
-        return "Fermat finish"
+        return translate("DSCarver", "Fermat finish")
 
     def axis_widgets(self):
         return [self.form.findChild(QtCore.QObject, name) for name in self.AXIS]
@@ -105,7 +106,8 @@ class FinishPage(PathOpGui.TaskPanelPage):
                           f"{obj.AAngle.Value:.2f}°, C {obj.CAngle.Value:.2f}°; lifted area "
                           f"{obj.LiftedArea.Value:.1f} mm², unmachinable {obj.UnmachinableArea.Value:.1f} mm²")
         else:
-            label.setText("not computed yet" if "Invalid" not in obj.State else obj.getStatusString())
+            label.setText(translate("DSCarver", "not computed yet") if "Invalid" not in obj.State
+                          else obj.getStatusString())
 
     def pageUpdateData(self, obj, prop):
         if prop in ("PathLength", "CuttingRuns"):

@@ -14,11 +14,15 @@ import FreeCAD
 import FreeCADGui
 from PySide import QtCore, QtGui
 
+from .. import report
+from ..core.choices import KINEMATICS, PATTERNS, SOLVERS, ZIGZAG_STEPOVERS
 from ..core.errors import DSCarverError
 from ..environment import resource
+from . import QT_TRANSLATE_NOOP
 from . import progress as guiprogress
+from . import translate
 
-NO_TOOL_CONTROLLER = "(none: the dimensions below)"
+NO_TOOL_CONTROLLER = QT_TRANSLATE_NOOP("DSCarver", "(none: the dimensions below)")
 
 
 def load_form(name: str):
@@ -44,6 +48,12 @@ def widget_value(widget):
     if k == "QCheckBox":
         return widget.isChecked()
     return widget.value()
+
+
+def fill(combo, items) -> None:
+    """The combo box's items, from the vocabulary that owns them (core.choices)."""
+    combo.clear()
+    combo.addItems(list(items))
 
 
 def set_widget(widget, value) -> None:
@@ -85,7 +95,7 @@ class Fields:
             if kind(widget) == "QComboBox":
                 widget.clear()
                 if name == "ToolController":
-                    widget.addItems([NO_TOOL_CONTROLLER] + [c.Label for c in self.controllers])
+                    widget.addItems([translate("DSCarver", NO_TOOL_CONTROLLER)] + [c.Label for c in self.controllers])
                 else:
                     widget.addItems(obj.getEnumerationsOfProperty(name))
 
@@ -325,9 +335,6 @@ class FormPanel(CheckedPanel):
         return True
 
 
-PATTERN_CHOICES = {"Fermat spiral": "fermat", "Zigzag": "zigzag", "Contour-parallel": "contour"}
-
-
 class CarvePanel(FormPanel):
     """`dscarver carve` for the selected part, in this document: OK adds the Accessibility and
     Setups objects and one Job per setup with its tool controller and finishing operations."""
@@ -337,11 +344,22 @@ class CarvePanel(FormPanel):
              "Pattern", "Kinematics", "Solver", "CellCount", "DirectionCount", "OrientationCount")
 
     def __init__(self, part):
+        from ..app.carve import CarveOptions
+        from ..core.access.accessibility import AccessibilitySettings
+        from ..core.setups.decomposition import DecompositionSettings
+
         super().__init__()
         self.part = part
-        self.set_values({"CutterDiameter": 4.0, "FluteLength": 0.0, "ShankDiameter": 0.0, "ScallopHeight": 0.02,
-                         "Feed": 500.0, "Spindle": 12000.0, "Pattern": "Fermat spiral", "Kinematics": "XYZAC-TRT",
-                         "Solver": "Exact", "CellCount": 2000, "DirectionCount": 1000, "OrientationCount": 1000})
+        fill(self.widgets["Pattern"], PATTERNS.labels)
+        fill(self.widgets["Kinematics"], KINEMATICS.props)
+        fill(self.widgets["Solver"], SOLVERS.props)
+        o, access, setups = CarveOptions(), AccessibilitySettings(), DecompositionSettings()
+        self.set_values({"CutterDiameter": o.cutter_diameter, "FluteLength": o.flute_length or 0.0,
+                         "ShankDiameter": o.shank_diameter or 0.0, "ScallopHeight": o.scallop, "Feed": o.feed,
+                         "Spindle": o.spindle, "Pattern": PATTERNS.label(o.pattern),
+                         "Kinematics": KINEMATICS.prop(o.kinematics), "Solver": SOLVERS.prop(setups.solver),
+                         "CellCount": access.cell_count, "DirectionCount": access.direction_count,
+                         "OrientationCount": access.orientation_count})
         self.watch()
 
     def options(self):
@@ -350,7 +368,7 @@ class CarvePanel(FormPanel):
         v = self.values()
         return CarveOptions(cutter_diameter=v["CutterDiameter"], flute_length=v["FluteLength"] or None,
                             shank_diameter=v["ShankDiameter"] or None, scallop=v["ScallopHeight"],
-                            pattern=PATTERN_CHOICES[v["Pattern"]], kinematics=v["Kinematics"].lower(),
+                            pattern=PATTERNS.key(v["Pattern"]), kinematics=KINEMATICS.key(v["Kinematics"]),
                             feed=v["Feed"], spindle=v["Spindle"],
                             accessibility={"CellCount": v["CellCount"], "DirectionCount": v["DirectionCount"],
                                            "OrientationCount": v["OrientationCount"]},
@@ -358,13 +376,11 @@ class CarvePanel(FormPanel):
 
     def check(self):
         from ..core.access.accessibility import AccessibilitySettings
-        from ..core.access.cutter import Cutter
         from ..core.finish.scallop import check_scallop
 
         o = self.options()
         o.check()
-        cutter = Cutter(ball_radius=o.cutter_diameter / 2.0, flute_length=o.flutes, shank_diameter=o.shank)
-        check_scallop(o.scallop, cutter.ball_radius)
+        check_scallop(o.scallop, o.cutter().ball_radius)
         AccessibilitySettings(cell_count=o.accessibility["CellCount"], direction_count=o.accessibility["DirectionCount"],
                               orientation_count=o.accessibility["OrientationCount"])
 
@@ -395,13 +411,13 @@ def carve_in_gui(part, options):
         FreeCAD.Console.PrintError(f"DSCarver carve: {exc}\n")
         return None
     document.commitTransaction()
-    ops = [op for _, _, job_ops in carving.jobs for op in job_ops]
-    FreeCAD.Console.PrintMessage(
-        f"DSCarver carve: {part.Label}: {carving.setups.SetupCount} setups, {len(ops)} patches, "
-        f"{sum(op.CuttingRuns for op in ops)} cutting runs, "
-        f"{sum(op.PathLength.Value for op in ops) / 1000.0:.2f} m of path in "
-        + ", ".join(job.Label for _, job, _ in carving.jobs) + "\n")
+    ops = [(op.CuttingRuns, op.PathLength.Value) for _, _, job_ops in carving.jobs for op in job_ops]
+    FreeCAD.Console.PrintMessage(report.carve_in_document(part.Label, carving.setups.SetupCount, ops,
+                                                          [job.Label for _, job, _ in carving.jobs]) + "\n")
     return carving
+
+
+BOTH = "Both"    # the Compare panel's zigzag choice of measuring both stepovers
 
 
 class ComparePanel(FormPanel):
@@ -412,10 +428,6 @@ class ComparePanel(FormPanel):
 
     UI = "compare.ui"
     NAMES = ("Patch", "ZigZagStepover", "ScallopHeight")
-    ROWS = [("segments", "segments", "{:d}"), ("sharp_turns", "sharp turns", "{:.1%}"),
-            ("path_length_mm", "path mm", "{:.0f}"), ("time_s", "time s", "{:.0f}"),
-            ("scallop_max_mm", "scallop max mm", "{:.3f}"), ("scallop_mean_mm", "scallop mean mm", "{:.4f}"),
-            ("within_1.1_target", "within 1.1 x target", "{:.1%}"), ("gouge_mm", "gouge mm", "{:.4f}")]
 
     def __init__(self, setups, patch=None, scallop=None):
         super().__init__()
@@ -423,7 +435,12 @@ class ComparePanel(FormPanel):
         areas = list(setups.PatchArea)
         self.widgets["Patch"].setRange(1, max(1, len(areas)))
         largest = 1 + max(range(len(areas)), key=areas.__getitem__) if areas else 1
-        self.set_values({"Patch": patch or largest, "ZigZagStepover": "Scallop", "ScallopHeight": scallop or 0.02})
+        from ..core.finish.finishing import FinishSettings
+
+        fill(self.widgets["ZigZagStepover"], ZIGZAG_STEPOVERS.props + [BOTH])
+        defaults = FinishSettings()
+        self.set_values({"Patch": patch or largest, "ZigZagStepover": ZIGZAG_STEPOVERS.prop(defaults.zigzag_stepover),
+                         "ScallopHeight": scallop or defaults.scallop})
         self.form.findChild(QtCore.QObject, "run").clicked.connect(self.run)
         self.watch()
 
@@ -455,7 +472,8 @@ class ComparePanel(FormPanel):
             self.comparison = compare_patterns(
                 patch_surface(decomposition, k), decomposition.patches[k].axis, acc.cutter,
                 FinishSettings(scallop=v["ScallopHeight"]), part=acc.mesh,
-                variants=compare_variants(v["ZigZagStepover"].lower()),
+                variants=compare_variants("both" if v["ZigZagStepover"] == BOTH
+                                          else ZIGZAG_STEPOVERS.key(v["ZigZagStepover"])),
                 progress=lambda stage, f: indicator(f"{self.setups.Label} patch {k + 1}: {stage}", f))
         except DSCarverError as exc:
             self.messages.show(str(exc))
@@ -475,10 +493,9 @@ class ComparePanel(FormPanel):
             picture = self.form.findChild(QtGui.QLabel, "picture")
             picture.setPixmap(QtGui.QPixmap(self.pictures[0]).scaledToWidth(max(300, self.form.width() - 20),
                                                                                QtCore.Qt.SmoothTransformation))
-        from ..cli import format_comparison
         from ..core.verify.planner import Machine
 
-        FreeCAD.Console.PrintMessage(format_comparison([self.comparison.table()], Machine()) + "\n"
+        FreeCAD.Console.PrintMessage(report.comparison([self.comparison.table()], Machine()) + "\n"
                                      + "pictures: " + ", ".join(self.pictures) + "\n")
         return self.comparison
 
@@ -486,13 +503,12 @@ class ComparePanel(FormPanel):
         widget = self.form.findChild(QtGui.QTableWidget, "table")
         patterns = list(table["patterns"])
         widget.setColumnCount(len(patterns))
-        widget.setRowCount(len(self.ROWS))
+        widget.setRowCount(len(report.COMPARE_COLUMNS))
         widget.setHorizontalHeaderLabels(patterns)
-        widget.setVerticalHeaderLabels([title for _, title, _ in self.ROWS])
+        widget.setVerticalHeaderLabels([title for _, _, title, _ in report.COMPARE_COLUMNS])
         for column, pattern in enumerate(patterns):
-            row_values = table["patterns"][pattern]
-            for row, (key, _, fmt) in enumerate(self.ROWS):
-                widget.setItem(row, column, QtGui.QTableWidgetItem(fmt.format(row_values[key])))
+            for row, cell in enumerate(report.compare_cells(table["patterns"][pattern])):
+                widget.setItem(row, column, QtGui.QTableWidgetItem(cell))
         widget.resizeColumnsToContents()
 
     def accept(self):

@@ -10,14 +10,18 @@ from __future__ import annotations
 def attach_missing(document) -> list:
     """Give each object of `document` that lacks its Python view provider the one it would have
     had; returns the names of the objects that got one."""
+    from ..app.feature import kind
+    from ..app.pathcompat import is_job, is_tool_controller
+
     done = []
     for obj in document.Objects:
         vobj = getattr(obj, "ViewObject", None)
-        kind = type(getattr(obj, "Proxy", None)).__name__
-        if vobj is None or kind not in _ATTACH or getattr(vobj, "Proxy", None) is not None:
+        if vobj is None or getattr(vobj, "Proxy", None) is not None:
             continue
-        _ATTACH[kind](obj)
-        done.append(obj.Name)
+        what = kind(obj) or ("Job" if is_job(obj) else "ToolController" if is_tool_controller(obj) else None)
+        if what in _ATTACH:
+            _ATTACH[what](obj)
+            done.append(obj.Name)
     return done
 
 
@@ -53,8 +57,8 @@ def _tool_controller(obj):
     ViewProvider(obj.ViewObject)
 
 
-_ATTACH = {"AccessibilityFeature": _accessibility, "SetupsFeature": _setups, "ObjectFermatFinish": _finish,
-           "ObjectJob": _job, "ToolController": _tool_controller}
+_ATTACH = {"Accessibility": _accessibility, "Setups": _setups, "FermatFinish": _finish, "Job": _job,
+           "ToolController": _tool_controller}
 
 
 class DocumentObserver:

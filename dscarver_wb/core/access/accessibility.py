@@ -31,7 +31,6 @@ from __future__ import annotations
 import io
 import json
 import math
-import time
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -39,6 +38,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from ..errors import InputError, MeshError
+from ..timing import Stopwatch
 from ..geometry import validation
 from ..geometry.mesh import TriMesh, face_normals, longest_side, vertex_normals
 from ..geometry.spatial import NearestPoints, RayScene
@@ -60,6 +60,8 @@ REASONS = ("reachable", "ball does not fit", "cutter collides in every direction
 
 @dataclass(frozen=True)
 class AccessibilitySettings:
+    """How the accessibility analysis samples the surface, the tool directions and the object
+    orientations, and the machine's angle limits."""
     cell_count: int = 2000
     direction_count: int = 1000      # tool directions tried at every probe
     orientation_count: int = 1000    # candidate object orientations
@@ -96,6 +98,8 @@ class AccessibilitySettings:
 
 @dataclass
 class Probes:
+    """The points each cell is probed at (its site, then its corners) and which cell each
+    belongs to."""
     points: np.ndarray      # (P, 3)
     normals: np.ndarray     # (P, 3) unit
     incidence: sp.csr_matrix  # (N, P) 1 where probe p belongs to cell i
@@ -104,6 +108,8 @@ class Probes:
 
 @dataclass
 class Accessibility:
+    """The result of `analyse`: per cell its free tool directions and the orientations that
+    reach it, with the cells, the cutter and the settings it was computed for."""
     mesh: TriMesh
     cutter: Cutter
     settings: AccessibilitySettings
@@ -454,14 +460,8 @@ def analyse(mesh: TriMesh, cutter: Cutter, settings: AccessibilitySettings = Acc
 
     `progress(stage, fraction)`, if given, is called as the stages advance."""
     report = progress or (lambda stage, fraction: None)
-    timings, counts = {}, {}
-    clock = time.perf_counter()
-
-    def lap(stage: str) -> None:
-        nonlocal clock
-        now = time.perf_counter()
-        timings[stage] = timings.get(stage, 0.0) + now - clock
-        clock = now
+    clock, counts = Stopwatch(), {}
+    timings, lap = clock.timings, clock.lap
 
     report("checking the part", 0.0)
     check_part(mesh, cutter, settings.open_surface)

@@ -28,6 +28,7 @@ MAX_CELL_MESH_FACES = 1_500_000   # ... unless the refined mesh would exceed thi
 
 @dataclass(frozen=True)
 class SurfaceSamples:
+    """Points on a mesh with the face, barycentric coordinates and normal of each."""
     points: np.ndarray      # (N, 3)
     faces: np.ndarray       # (N,) face of the mesh each point lies on
     bary: np.ndarray        # (N, 3) barycentric coordinates in that face
@@ -54,6 +55,7 @@ class SurfaceCells:
 
 
 def random_surface_points(V, F, count: int, rng: np.random.Generator):
+    """(faces, barycentric weights) of `count` points uniformly distributed by area on the mesh."""
     areas = face_areas(V, F)
     faces = rng.choice(len(F), size=count, p=areas / areas.sum())
     r1, r2 = rng.random(count), rng.random(count)

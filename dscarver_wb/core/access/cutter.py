@@ -30,6 +30,7 @@ class Body:
 
 @dataclass(frozen=True)
 class Cutter:
+    """A ball-end mill in its holder (see the module doc); lengths in mm from the tip."""
     ball_radius: float = 2.0
     flute_length: float = 8.0
     shank_diameter: float = 4.0
@@ -65,13 +66,15 @@ class Cutter:
                                  "give the holder's length up to the spindle nose")
 
     @classmethod
-    def ball_end(cls, diameter: float, **sizes) -> "Cutter":
-        if not (diameter > 0):
+    def ball_end(cls, diameter: float, flute_length: float | None = None, shank_diameter: float | None = None,
+                 **sizes) -> "Cutter":
+        """A ball end of `diameter`; unless given, its flutes are twice the diameter long and its
+        shank is as wide as the ball (the one place this rule is written)."""
+        if not (diameter > 0 and math.isfinite(diameter)):
             raise InputError(f"the cutter diameter must be positive, got {diameter:g} mm", None,
                              "give the ball-end mill's diameter, e.g. 4 mm")
-        sizes.setdefault("shank_diameter", diameter)
-        sizes.setdefault("flute_length", 2.0 * diameter)
-        return cls(ball_radius=diameter / 2.0, **sizes)
+        return cls(ball_radius=diameter / 2.0, flute_length=flute_length or 2.0 * diameter,
+                   shank_diameter=shank_diameter or diameter, **sizes)
 
     @property
     def diameter(self) -> float:

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..choices import SAMPLINGS
 from ..errors import InputError
 
-SAMPLINGS = ("uniform", "random")
 
 
 def fibonacci_sphere(count: int) -> np.ndarray:
@@ -26,6 +26,8 @@ def random_sphere(count: int, seed: int = 0) -> np.ndarray:
 
 
 def sphere_directions(count: int, sampling: str = "uniform", seed: int = 0) -> np.ndarray:
+    """`count` unit vectors on the sphere: a Fibonacci lattice (uniform) or seeded random
+    points."""
     if count < 1:
         raise InputError(f"the number of directions must be at least 1, got {count}", None,
                          "give a count such as 500 or 1000")
@@ -33,7 +35,7 @@ def sphere_directions(count: int, sampling: str = "uniform", seed: int = 0) -> n
         return fibonacci_sphere(count)
     if sampling == "random":
         return random_sphere(count, seed)
-    raise InputError(f"unknown sampling '{sampling}'", None, "choose one of: " + ", ".join(SAMPLINGS))
+    raise InputError(f"unknown sampling '{sampling}'", None, "choose one of: " + ", ".join(SAMPLINGS.keys))
 
 
 def spacing_degrees(count: int) -> float:
@@ -49,9 +51,3 @@ def perpendicular_frames(axes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
     return e1, np.cross(axes, e1)
 
-
-def tilt_and_azimuth(directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Angle from +z and longitude of each direction, degrees."""
-    d = np.asarray(directions, dtype=np.float64)
-    tilt = np.degrees(np.arccos(np.clip(d[:, 2], -1.0, 1.0)))
-    return tilt, np.degrees(np.arctan2(d[:, 1], d[:, 0]))

@@ -23,12 +23,15 @@ LINK_GAPS = 3.0         # longest step between loops that is cut, x flat gap
 
 @dataclass(frozen=True)
 class Contours:
+    """Contour-parallel cutting runs and how many loops and cut links they hold."""
     runs: list              # cutting runs, (n, 3) polylines on the patch
     loops: int
     links: int              # steps cut between loops
 
 
 def contours(loops, F, phi, offset: float, step: float, count: int, project, flat: float) -> Contours:
+    """The contour-parallel runs through the isoline `loops` of the field `phi` (see the module
+    doc)."""
     region = band_regions(F, phi, offset, step, count)
     root, children = contour_tree(loops, region)
     parent = np.full(len(loops), -1)

@@ -35,6 +35,8 @@ MOVE_TOLERANCE = 0.002    # mm a straight move may dip below R: far under machin
 
 @dataclass(frozen=True)
 class CutterLocations:
+    """The programmed ball centres and tips of a path, in cutting runs, with how far each was
+    lifted."""
     centres: np.ndarray     # (n, 3) ball centres, part frame
     tips: np.ndarray        # (n, 3)
     lift: np.ndarray        # (n,) mm above the ideal centre along the axis (negative: dropped)

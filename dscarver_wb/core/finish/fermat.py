@@ -28,10 +28,12 @@ from scipy.sparse.csgraph import breadth_first_order, connected_components, mini
 from scipy.spatial import cKDTree
 
 from .isolines import Loop
+from .pathrefine import arc_lengths
 
 
 @dataclass(frozen=True)
 class Spiral:
+    """One connected Fermat spiral through the isoline loops of a patch."""
     points: np.ndarray      # (n, 3) the path, entry first
     loops: int              # isoline loops it runs through
     chains: int             # Fermat spirals joined (1 for a patch without branches)
@@ -83,10 +85,6 @@ def contour_tree(loops: list[Loop], region: np.ndarray) -> tuple[int, list[list[
     return root, children
 
 
-def _arc_lengths(points: np.ndarray) -> np.ndarray:
-    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
-
-
 def _tangent(points: np.ndarray, i: int) -> np.ndarray:
     n = len(points)
     return points[(i + 1) % n] - points[(i - 1) % n]
@@ -108,7 +106,7 @@ def _cut_arc(points: np.ndarray, start: int, width: float) -> np.ndarray:
     n = len(points)
     ordered = np.roll(points, -start, axis=0)
     closed = np.vstack([ordered, ordered[:1]])
-    s = _arc_lengths(closed)
+    s = arc_lengths(closed)
     keep = s <= s[-1] - width
     keep[0] = True
     last = max(1, min(n - 1, int(np.flatnonzero(keep)[-1])))
@@ -168,7 +166,7 @@ class _Builder:
     def _splice(self, arc: np.ndarray, kids: list[int]) -> np.ndarray:
         if not kids:
             return arc
-        s = _arc_lengths(arc)
+        s = arc_lengths(arc)
         used = np.zeros(len(arc), dtype=bool)
         margin = 1.5 * self.width
         used[(s < margin) | (s > s[-1] - margin)] = True

@@ -14,7 +14,6 @@ locations had to be lifted (material left).
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -22,7 +21,9 @@ from scipy.spatial import cKDTree
 
 from ..access.cells import random_surface_points
 from ..access.cutter import Cutter
+from ..choices import PATTERNS, ZIGZAG_STEPOVERS
 from ..errors import InputError
+from ..timing import Stopwatch
 from ..geometry.curvature import principal_curvatures
 from ..geometry.mesh import TriMesh, barycentric_points, edge_lengths, face_areas
 from ..geometry.remesh import midpoint_split
@@ -32,13 +33,14 @@ from . import contourparallel, fermat, heat, isolines, links, pathrefine, zigzag
 from .cutterlocation import CutterLocations, locate
 from .scallop import check_scallop, flat_gap
 
-PATTERNS = ("fermat", "zigzag", "contour")
 RETRACT_MARGIN = 1.0    # mm beside the cutter's widest body a retraction's traverse must clear
 MAX_REFINED_FACES = 3_000_000
 
 
 @dataclass(frozen=True)
 class FinishSettings:
+    """The target and the method of finishing one patch (the defaults are the paper's setting
+    with the authors' choices)."""
     scallop: float = 0.02           # mm, the residual height aimed at
     pattern: str = "fermat"
     heat_iterations: int = 3        # rounds of the nonhomogeneous heat method (the paper: 2 to 4)
@@ -57,11 +59,11 @@ class FinishSettings:
     seed: int = 0
 
     def __post_init__(self):
-        if self.pattern not in PATTERNS:
-            raise InputError(f"unknown pattern '{self.pattern}'", None, "choose one of " + ", ".join(PATTERNS))
-        if self.zigzag_stepover not in zigzag.STEPOVERS:
+        if self.pattern not in PATTERNS.keys:
+            raise InputError(f"unknown pattern '{self.pattern}'", None, "choose one of " + ", ".join(PATTERNS.keys))
+        if self.zigzag_stepover not in ZIGZAG_STEPOVERS.keys:
             raise InputError(f"unknown zigzag stepover '{self.zigzag_stepover}'", None,
-                             "choose " + " or ".join(zigzag.STEPOVERS))
+                             "choose " + " or ".join(ZIGZAG_STEPOVERS.keys))
         if not (0 < self.margin <= 1) or not (0 < self.edge_ratio <= 1):
             raise InputError("margin and edge ratio must lie in (0, 1]", None, "keep 0.95 and 0.4")
         if self.heat_iterations < 0 or self.refine_iterations < 0:
@@ -72,6 +74,8 @@ class FinishSettings:
 
 @dataclass
 class FinishingPath:
+    """The result of `finish_surface`: the cutter locations in cutting runs, the refined patch,
+    and what could not be finished (unmachinable and lifted area)."""
     axis: np.ndarray                # tool axis, tip to spindle, part frame
     contacts: np.ndarray            # (n, 3) contact points on the patch
     normals: np.ndarray             # (n, 3)
@@ -126,6 +130,7 @@ class FinishingPath:
 
 
 def submesh(V: np.ndarray, F: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(vertices, faces) of the given faces of (V, F), with the vertices renumbered."""
     used, inverse = np.unique(F[faces], return_inverse=True)
     return V[used], inverse.reshape(-1, 3)
 
@@ -177,14 +182,8 @@ def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSetti
     """The finishing path of `surface` (an open, connected patch) along the tool axis in the
     settings' pattern: one continuous iso-scallop Fermat spiral, or zigzag or contour-parallel
     runs; locations are checked against `part` (the whole part; the surface itself by default)."""
-    started = time.perf_counter()
-    timings = {}
-    last = [started]
-
-    def lap(stage: str) -> None:
-        now = time.perf_counter()
-        timings[stage] = now - last[0]
-        last[0] = now
+    clock = Stopwatch()
+    timings, lap = clock.timings, clock.lap
 
     def begin(stage: str, fraction: float) -> None:
         """Report the stage now running (again, as it advances)."""
@@ -267,7 +266,7 @@ def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSetti
     seg_len = np.concatenate([seg, [0.0]])
     lifted_length = float(seg_len[lifted].sum())
     unfit_faces = fits[F].mean(axis=1) < 0.5
-    timings["total"] = time.perf_counter() - started
+    timings["total"] = clock.total
     return FinishingPath(axis, contacts, contact_normals, locations, surface.with_arrays(V, F),
                          settings.margin * flat,
                          (float(gaps.min()), float(gaps.max())),
@@ -316,6 +315,8 @@ def patch_surface(decomposition, patch: int) -> TriMesh:
 
 def finish_patch(decomposition, patch: int, settings: FinishSettings = FinishSettings(),
                  cutter: Cutter | None = None, progress=None) -> FinishingPath:
+    """`finish_surface` for patch `patch` (0-based) of a decomposition, along its tool axis,
+    checked against the whole part."""
     if not 0 <= patch < len(decomposition.patches):
         raise InputError(f"there is no patch {patch + 1}", None,
                          f"choose a patch from 1 to {len(decomposition.patches)}")

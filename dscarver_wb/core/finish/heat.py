@@ -30,6 +30,8 @@ from .scallop import gap
 
 @dataclass(frozen=True)
 class ScallopField:
+    """The iso-scallop distance field of a patch: its isolines `flat_gap` apart in phi lie the
+    local gap apart on the surface."""
     phi: np.ndarray         # (n,) per vertex, in units of mm of flat-gap distance
     gap: np.ndarray         # (n,) mm, the pass spacing the scallop target asks for at the vertex
     fits: np.ndarray        # (n,) bool: the ball fits the concavity across the path

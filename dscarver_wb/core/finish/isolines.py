@@ -15,6 +15,8 @@ import numpy as np
 
 @dataclass(frozen=True)
 class Loop:
+    """One level curve of a field on a mesh: points on edges, closed or from boundary to
+    boundary."""
     level: int                  # index of the level
     points: np.ndarray          # (n, 3), closed: the last point joins the first
     below: np.ndarray           # (n,) vertex on the low side of each point's edge

@@ -18,6 +18,8 @@ LINK_SAMPLE = 0.05      # mm between checked points of a link
 
 
 def on_surface(project, a: np.ndarray, b: np.ndarray, tolerance: float) -> bool:
+    """True when the straight chord from a to b stays within `tolerance` of the patch
+    everywhere."""
     chord = densify(np.vstack([a, b]), LINK_SAMPLE)
     closest, _ = project(chord)
     return bool(np.linalg.norm(closest - chord, axis=1).max() <= tolerance)

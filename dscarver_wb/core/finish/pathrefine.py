@@ -26,6 +26,8 @@ EPS = 1e-6
 
 @dataclass(frozen=True)
 class Refinement:
+    """The refined path with its normals, and its widest and narrowest spacing relative to the
+    local gap."""
     points: np.ndarray
     normals: np.ndarray
     iterations: int     # the iterate kept
@@ -34,6 +36,7 @@ class Refinement:
 
 
 def arc_lengths(points: np.ndarray) -> np.ndarray:
+    """Cumulative length along a polyline (n,) from 0 at its first point."""
     return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
 
 

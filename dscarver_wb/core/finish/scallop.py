@@ -25,6 +25,7 @@ NO_CUT = np.inf         # residual of a point no ball reaches
 
 
 def check_scallop(height: float, radius: float) -> None:
+    """Refuse a scallop target that is not a positive number below the ball radius."""
     if not np.isfinite(height) or height <= 0:
         raise InputError(f"the scallop height must be positive, got {height:g} mm", None,
                          "give the largest residual you accept, e.g. 0.02 mm")
@@ -53,13 +54,10 @@ def gap(radius: float, height: float, curvature: np.ndarray) -> tuple[np.ndarray
     return g, fits
 
 
-def scallop_of_gap(radius: float, g: np.ndarray, curvature: np.ndarray) -> np.ndarray:
-    """Equation 1 solved for h (the scallop passes g apart leave)."""
-    return np.asarray(g) ** 2 * (1.0 + radius * np.asarray(curvature)) / (8.0 * radius)
-
-
 @dataclass(frozen=True)
 class Residual:
+    """Simulated residual heights at surface samples (NO_CUT where no ball reaches), against a
+    target."""
     heights: np.ndarray     # (k,) mm, NO_CUT where no ball reaches the point
     points: np.ndarray      # (k, 3) the surface samples
     target: float
@@ -119,6 +117,8 @@ def residual(points: np.ndarray, normals: np.ndarray, centres: np.ndarray, radiu
 
 def residual_of_runs(points, normals, runs, radius: float, target: float, neighbours: int = 24,
                      spacing: float = 0.05) -> Residual:
+    """The residual at each sample (points, normals) left by a ball of `radius` swept along each
+    run of ball centres (moves between runs are not swept)."""
     points = np.asarray(points, dtype=np.float64)
     normals = np.asarray(normals, dtype=np.float64)
     swept = np.vstack([densify(np.asarray(run, dtype=np.float64), spacing) for run in runs if len(run)])

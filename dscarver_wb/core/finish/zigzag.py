@@ -36,13 +36,14 @@ from .isolines import level_curves
 from .scallop import flat_gap, gap
 
 MIN_STEP = 0.05         # floor of the plane step, x flat gap
-STEPOVERS = ("scallop", "constant")
 LINK_GAPS = 4.0         # longest link that is cut, x flat gap
 FIXED_POINT_ROUNDS = 8
 
 
 @dataclass(frozen=True)
 class Raster:
+    """Zigzag cutting runs: plane sections through the tool axis, linked end to end, with the
+    plane levels and gaps they were made for."""
     runs: list              # cutting runs, (n, 3) polylines on the patch
     direction: np.ndarray   # d, along the passes
     plane_normal: np.ndarray  # m

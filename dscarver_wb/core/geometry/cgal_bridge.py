@@ -17,6 +17,7 @@ def _modules():
 
 
 def soup(V: np.ndarray, F: np.ndarray):
+    """(points, polygons) of (V, F) as CGAL's polygon soup."""
     pmp, Point_3, _ = _modules()
     points = pmp.Point_3_Vector()
     points.reserve(len(V))
@@ -33,6 +34,7 @@ def soup(V: np.ndarray, F: np.ndarray):
 
 
 def soup_arrays(points, polygons) -> tuple[np.ndarray, np.ndarray]:
+    """(V, F) arrays of a CGAL polygon soup."""
     V = np.array([(p.x(), p.y(), p.z()) for p in points], dtype=np.float64).reshape(-1, 3)
     F = np.array([[polygon[k] for k in range(3)] for polygon in polygons], dtype=np.int64).reshape(-1, 3)
     return V, F
@@ -51,6 +53,7 @@ def polyhedron(V: np.ndarray, F: np.ndarray):
 
 
 def polyhedron_arrays(mesh) -> tuple[np.ndarray, np.ndarray]:
+    """(V, F) arrays of a CGAL Polyhedron_3 (triangles)."""
     vertices = list(mesh.vertices())
     for i, vertex in enumerate(vertices):
         vertex.set_id(i)

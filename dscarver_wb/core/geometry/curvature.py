@@ -16,6 +16,7 @@ from .mesh import face_areas, face_normals, vertex_normals
 
 @dataclass(frozen=True)
 class Curvature:
+    """Per-vertex principal curvatures (convex positive), directions and shape operators."""
     k1: np.ndarray        # (n,) maximal principal curvature, 1/mm
     k2: np.ndarray        # (n,) minimal principal curvature, 1/mm
     d1: np.ndarray        # (n, 3) unit direction of k1
@@ -44,6 +45,8 @@ def normal_curvature(tensors: np.ndarray, normals: np.ndarray, directions: np.nd
 
 
 def principal_curvatures(V: np.ndarray, F: np.ndarray) -> Curvature:
+    """Principal curvatures and directions at every vertex from per-face shape operators
+    averaged to the vertices (Rusinkiewicz 2004)."""
     normals = vertex_normals(V, F)
     # Face frame (u along the first edge, v in the face plane).
     a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]

@@ -16,6 +16,7 @@ from ..errors import InputError
 
 @dataclass(frozen=True)
 class TriMesh:
+    """A triangle mesh (vertices, faces), its name and the notes its readers and repairs made."""
     vertices: np.ndarray
     faces: np.ndarray
     name: str = "mesh"
@@ -48,6 +49,7 @@ class TriMesh:
 
 
 def face_corners(V: np.ndarray, F: np.ndarray):
+    """The three corner positions of every face, as three (m, 3) arrays."""
     return V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
 
 
@@ -58,6 +60,7 @@ def face_cross(V: np.ndarray, F: np.ndarray) -> np.ndarray:
 
 
 def face_areas(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """(m,) area of every face, mm^2."""
     return 0.5 * np.linalg.norm(face_cross(V, F), axis=1)
 
 
@@ -69,6 +72,7 @@ def face_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
 
 
 def face_centroids(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    """(m, 3) centroid of every face."""
     return V[F].mean(axis=1)
 
 
@@ -83,6 +87,7 @@ def vertex_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
 
 
 def surface_area(V: np.ndarray, F: np.ndarray) -> float:
+    """Total area of the mesh, mm^2."""
     return float(face_areas(V, F).sum())
 
 
@@ -94,10 +99,12 @@ def signed_volume(V: np.ndarray, F: np.ndarray) -> float:
 
 
 def bounding_box(V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(lowest, highest) corner of the axis-aligned bounding box."""
     return V.min(axis=0), V.max(axis=0)
 
 
 def longest_side(V: np.ndarray) -> float:
+    """Length of the longest side of the bounding box, mm."""
     lo, hi = bounding_box(V)
     return float((hi - lo).max())
 
@@ -127,3 +134,14 @@ def barycentric_points(V: np.ndarray, F: np.ndarray, face_index: np.ndarray, bar
     """Points on faces given by index and barycentric weights (k, 3)."""
     a, b, c = face_corners(V, F[face_index])
     return bary[:, :1] * a + bary[:, 1:2] * b + bary[:, 2:3] * c
+
+
+def mesh_digest(V: np.ndarray, F: np.ndarray) -> str:
+    """A fingerprint of a mesh (sha256 of its vertices to a nanometre and its faces), so that a
+    setup sheet knows the part it was made for."""
+    import hashlib
+
+    digest = hashlib.sha256()
+    digest.update((np.round(np.asarray(V, dtype=np.float64), 6) + 0.0).tobytes())   # + 0.0: no -0.0
+    digest.update(np.asarray(F, dtype=np.int64).tobytes())
+    return digest.hexdigest()

@@ -41,14 +41,40 @@ def read_mesh(path, name: str | None = None) -> TriMesh:
     if not data.strip():
         raise _unreadable(path, "the file is empty", "export the mesh again; the file has no content")
     reader = {"stl": _read_stl, "obj": _read_obj, "off": _read_off, "ply": _read_ply}[ext]
-    V, F, notes = reader(data, path)
+    try:
+        V, F, notes = reader(data, path)
+    except InputError:
+        raise
+    except (ValueError, IndexError, KeyError, TypeError, OverflowError, struct.error, StopIteration,
+            MemoryError, UnicodeError) as exc:
+        # Untrusted bytes: whatever the readers did not foresee is a damaged file, said so.
+        detail = str(exc).splitlines()[0][:120] if str(exc) else type(exc).__name__
+        raise _unreadable(path, f"the {ext.upper()} data is damaged or ends early ({detail})") from None
     if len(F) == 0:
+        other = _looks_like(data)
+        if other and other != ext:
+            raise _unreadable(path, f"the file holds no {ext.upper()} faces: its content is {other.upper()}",
+                              f"rename it to .{other}")
         raise _unreadable(path, "the file holds no faces", "export the surface as triangles, not points")
     if F.min() < 0 or F.max() >= len(V):
         bad = int(np.flatnonzero((F < 0).any(1) | (F >= len(V)).any(1))[0])
         raise _unreadable(path, f"face {bad} refers to a vertex that does not exist "
                                 f"(indices {F[bad].tolist()}, {len(V)} vertices)")
     return TriMesh(V, F, name or os.path.splitext(os.path.basename(path))[0], tuple(notes))
+
+
+def _looks_like(data: bytes) -> str | None:
+    """The format a file's content is in, whatever its name says (None: none of ours)."""
+    head = data[:512].lstrip()
+    if head.startswith(b"solid") or (len(data) >= 84 and len(data) == 84 + 50 * int.from_bytes(data[80:84], "little")):
+        return "stl"
+    if head.startswith(b"ply"):
+        return "ply"
+    if head.startswith((b"OFF", b"COFF", b"NOFF")):
+        return "off"
+    if any(line.startswith((b"v ", b"f ")) for line in head.splitlines()):
+        return "obj"
+    return None
 
 
 def _fan(polygons):
@@ -168,6 +194,8 @@ def _read_ply(data: bytes, path):
         if parts[0] == "format":
             fmt = parts[1]
         elif parts[0] == "element":
+            if len(parts) != 3 or not parts[2].isdigit():
+                raise _unreadable(path, f"a PLY header line '{line.strip()}' is not 'element NAME COUNT'")
             elements.append((parts[1], int(parts[2]), []))
         elif parts[0] == "property" and elements:
             elements[-1][2].append(parts[1:])
@@ -182,7 +210,10 @@ def _ply_ascii(body: bytes, elements, path):
     rows = iter(body.decode("ascii", errors="replace").split("\n"))
     V, polygons = None, []
     for name, count, props in elements:
-        chunk = [next(rows).split() for _ in range(count)]
+        chunk = [next(rows, None) for _ in range(count)]
+        if chunk and chunk[-1] is None:
+            raise _unreadable(path, f"the file ends before its {count} {name} lines")
+        chunk = [row.split() for row in chunk]
         if name == "vertex":
             names = [p[-1] for p in props]
             try:
@@ -202,6 +233,8 @@ def _ply_binary(body: bytes, elements, endian, path):
     for name, count, props in elements:
         if all(p[0] != "list" for p in props):
             dtype = np.dtype([(p[-1], endian + _PLY_TYPES[p[0]]) for p in props])
+            if offset + dtype.itemsize * count > len(body):
+                raise _unreadable(path, f"the file ends before its {count} {name} records")
             table = np.frombuffer(body, dtype=dtype, count=count, offset=offset)
             offset += dtype.itemsize * count
             if name == "vertex":
@@ -219,7 +252,11 @@ def _ply_binary(body: bytes, elements, endian, path):
                     continue
             polygons = []
             for _ in range(count):
+                if offset + size_c > len(body):
+                    raise _unreadable(path, f"the file ends before its {count} faces")
                 n = int(np.frombuffer(body, count_t, 1, offset)[0])
+                if offset + size_c + n * size_i > len(body):
+                    raise _unreadable(path, f"the file ends before its {count} faces")
                 polygons.append(np.frombuffer(body, index_t, n, offset + size_c).tolist())
                 offset += size_c + n * size_i
             F = _fan(polygons)

@@ -21,6 +21,7 @@ MAX_FACES = 20_000_000  # beyond this a 24 GiB machine runs out of memory in lat
 
 @dataclass(frozen=True)
 class Refinement:
+    """A refined mesh and the input face each of its faces lies in."""
     mesh: TriMesh
     parent_face: np.ndarray   # (m',) index of the input face each output face lies in
     levels: int

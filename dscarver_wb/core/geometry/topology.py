@@ -13,9 +13,13 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+from ..errors import InputError
+
 
 @dataclass(frozen=True)
 class EdgeTable:
+    """The unique edges of a face list, the edge of each face side and how many faces use each
+    edge."""
     edges: np.ndarray        # (k, 2) vertex pairs, smaller index first
     face_edges: np.ndarray   # (m, 3) edge of each face side: side j runs corner j -> j+1
     face_count: np.ndarray   # (k,) how many faces use each edge
@@ -41,6 +45,7 @@ def _pair_keys(pairs: np.ndarray) -> tuple[np.ndarray, int]:
 
 
 def edge_table(F: np.ndarray) -> EdgeTable:
+    """The EdgeTable of faces F."""
     undirected = np.sort(half_edges(F), axis=1)
     keys, base = _pair_keys(undirected)
     unique, inverse, counts = np.unique(keys, return_inverse=True, return_counts=True)
@@ -125,7 +130,11 @@ def halfedge_mesh(V: np.ndarray, F: np.ndarray):
 
     mesh = openmesh.TriMesh(np.ascontiguousarray(V, np.float64), np.ascontiguousarray(F, np.int32))
     if mesh.n_faces() != len(F):
-        raise ValueError("OpenMesh rejected faces: the mesh is not manifold")
+        raise InputError(f"the mesh is not manifold: OpenMesh's half-edge structure rejected "
+                         f"{len(F) - mesh.n_faces()} of its {len(F)} faces (edges shared by more than two "
+                         "faces, or neighbours with opposite orientation)", None,
+                         "run dscarver inspect on it; repair 'orient', 'duplicates' or 'largest', or fix it "
+                         "in a mesh editor")
     return mesh
 
 

@@ -19,6 +19,7 @@ from .mesh import TriMesh, bounding_box, face_areas, face_centroids, face_cross,
 
 # A machinable part is between a millimetre and two metres long; outside that the units are wrong.
 SIZE_LIMITS_MM = (1.0, 2000.0)
+ABSURD_SIZE_MM = 1e12     # beyond it no tolerance of the checks can be computed
 # Positions closer than this fraction of the bounding-box diagonal count as the same point.
 WELD_FRACTION = 1e-6
 
@@ -35,6 +36,7 @@ REPAIR_HELP = {
 
 @dataclass(frozen=True)
 class MeshIssue:
+    """One failed check: what is wrong, where, what to do, and the elements involved."""
     code: str
     severity: str          # "error" blocks machining; "warning" is worth knowing
     message: str
@@ -49,6 +51,7 @@ class MeshIssue:
 
 @dataclass(frozen=True)
 class ValidationReport:
+    """Every issue `validate` found and the facts it measured on the way."""
     name: str
     issues: list
     facts: dict
@@ -106,9 +109,22 @@ def validate(mesh: TriMesh, closed: bool = True, self_intersections: bool = True
                       len(bad), bad))
         return ValidationReport(mesh.name, issues, facts)
 
+    stray = _stray_vertices(V)
+    if len(stray):
+        k = int(stray[0])
+        add(MeshIssue("stray", "error", f"{len(stray)} vertices lie far away from the rest of the part "
+                      f"(vertex {k} at ({', '.join(f'{x:g}' for x in V[k])}) mm)", _list(stray, "vertices"),
+                      "the exporter wrote a wrong coordinate: fix or delete that vertex in a mesh editor",
+                      len(stray), stray))
+        return ValidationReport(mesh.name, issues, facts)
+
     lo, hi = bounding_box(V)
     size = hi - lo
-    diagonal = float(np.linalg.norm(size))
+    with np.errstate(over="ignore"):
+        diagonal = float(np.linalg.norm(size))
+    if not diagonal < ABSURD_SIZE_MM:       # every tolerance below would overflow: say what it is
+        add(_scale_issue(size, size_limits))
+        return ValidationReport(mesh.name, issues, facts)
     areas = face_areas(V, F)
     centroids = face_centroids(V, F)
     facts.update(bbox_min=lo.tolist(), bbox_max=hi.tolist(), size=size.tolist(),
@@ -224,14 +240,30 @@ def validate(mesh: TriMesh, closed: bool = True, self_intersections: bool = True
     if manifold:
         facts["genus"] = topology.genus(len(V) - int((~used).sum()), len(table.edges), len(F), count,
                                         len(loops))
-    longest = float(size.max())
-    if not size_limits[0] <= longest <= size_limits[1]:
-        add(MeshIssue("scale", "error",
-                      f"the part is {longest:.4g} mm long; a machinable part is {size_limits[0]:g} to "
-                      f"{size_limits[1]:g} mm", f"bounding box {size[0]:.4g} x {size[1]:.4g} x {size[2]:.4g}",
-                      "the file's units are probably not millimetres: rescale it (--scale-to 60 makes the "
-                      "longest side 60 mm)", 1))
+    if not size_limits[0] <= float(size.max()) <= size_limits[1]:
+        add(_scale_issue(size, size_limits))
     return ValidationReport(mesh.name, issues, facts)
+
+
+def _scale_issue(size, size_limits) -> MeshIssue:
+    return MeshIssue("scale", "error",
+                     f"the part is {float(size.max()):.4g} mm long; a machinable part is {size_limits[0]:g} to "
+                     f"{size_limits[1]:g} mm", f"bounding box {size[0]:.4g} x {size[1]:.4g} x {size[2]:.4g}",
+                     "the file's units are probably not millimetres: rescale it (--scale-to 60 makes the "
+                     "longest side 60 mm)", 1)
+
+
+def _stray_vertices(V: np.ndarray, factor: float = 1e4) -> np.ndarray:
+    """Vertices farther from the median than `factor` times the span of the middle 98% of the
+    part: a wrong coordinate, not a shape (every size limit and tolerance would follow it)."""
+    if len(V) < 10:
+        return np.zeros(0, np.int64)
+    centre = np.median(V, axis=0)
+    distance = np.linalg.norm(V - centre, axis=1)
+    typical = float(np.percentile(distance, 99))
+    if not typical > 0:
+        return np.zeros(0, np.int64)
+    return np.flatnonzero(distance > factor * typical)
 
 
 def _degenerate_mask(V: np.ndarray, F: np.ndarray) -> np.ndarray:
@@ -253,6 +285,7 @@ def _inward_components(V, F, labels, count) -> np.ndarray:
 
 @dataclass(frozen=True)
 class RepairResult:
+    """A repaired mesh and one sentence per repair step that changed something."""
     mesh: TriMesh
     changes: list   # one sentence per step that changed something
 
@@ -278,6 +311,8 @@ def repair(mesh: TriMesh, steps) -> RepairResult:
 
 
 def weld_vertices(mesh: TriMesh, tolerance: float | None = None):
+    """(mesh, change) with vertices closer than `tolerance` merged (default a millionth of the
+    diagonal); change is None when nothing was merged."""
     V, F = mesh.vertices, mesh.faces
     if tolerance is None:
         tolerance = WELD_FRACTION * float(np.linalg.norm(np.ptp(V, axis=0)))
@@ -297,6 +332,7 @@ def weld_vertices(mesh: TriMesh, tolerance: float | None = None):
 
 
 def drop_degenerate_faces(mesh: TriMesh):
+    """(mesh, change) without zero-area faces."""
     V, F = mesh.vertices, mesh.faces
     bad = _degenerate_mask(V, F)
     if not bad.any():
@@ -305,6 +341,7 @@ def drop_degenerate_faces(mesh: TriMesh):
 
 
 def drop_duplicate_faces(mesh: TriMesh):
+    """(mesh, change) with each repeated face kept once."""
     F = mesh.faces
     _, first = np.unique(np.sort(F, axis=1), axis=0, return_index=True)
     if len(first) == len(F):
@@ -313,6 +350,7 @@ def drop_duplicate_faces(mesh: TriMesh):
 
 
 def drop_unreferenced_vertices(mesh: TriMesh):
+    """(mesh, change) without vertices no face uses."""
     V, F = mesh.vertices, mesh.faces
     used = np.unique(F)
     if len(used) == len(V):
@@ -350,6 +388,7 @@ def orient_outward(mesh: TriMesh):
 
 
 def keep_largest_component(mesh: TriMesh):
+    """(mesh, change) with only the connected component of largest area."""
     V, F = mesh.vertices, mesh.faces
     count, labels = topology.face_components(F, len(V))
     if count <= 1:

@@ -18,6 +18,7 @@ DEMO_SIZE_MM = 60.0
 
 
 def icosphere(radius: float = 1.0, subdivisions: int = 3) -> TriMesh:
+    """A subdivided icosahedron on a sphere of `radius`."""
     t = (1.0 + 5 ** 0.5) / 2.0
     V = np.array([[-1, t, 0], [1, t, 0], [-1, -t, 0], [1, -t, 0], [0, -1, t], [0, 1, t],
                   [0, -1, -t], [0, 1, -t], [t, 0, -1], [t, 0, 1], [-t, 0, -1], [-t, 0, 1]], float)
@@ -223,6 +224,7 @@ MODELS = {
 
 
 def sample_model(name: str) -> TriMesh:
+    """The built-in sample part `name` (one of MODELS), scaled to the demo size."""
     if name not in MODELS:
         raise InputError(f"there is no sample model '{name}'", None,
                          "choose one of " + ", ".join(sorted(MODELS)))

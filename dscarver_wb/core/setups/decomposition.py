@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import io
 import json
-import time
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -37,19 +36,22 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components, dijkstra
 
 from ..access.accessibility import ANGLE_EPS, Accessibility
+from ..choices import SOLVERS
 from ..errors import InputError
+from ..timing import Stopwatch
 from . import heightfield
 from .graphcut import FORBIDDEN, alpha_expansion
 from .heightfield import HeightFields, cell_edges, site_normals
 from .kinematics import ac_angles, setup_frame
 from .setcover import Cover, greedy_cover, minimum_covers
 
-SOLVERS = ("exact", "greedy")
 UNASSIGNED_REASON = "no patch can take it: smaller than a patch and no neighbouring patch's axis reaches it"
 
 
 @dataclass(frozen=True)
 class DecompositionSettings:
+    """How setups are chosen and patches are formed (the paper's alpha and the authors' choices
+    by default)."""
     solver: str = "exact"           # "exact" (HiGHS, proven minimum) or "greedy" (Chvatal)
     alternatives: int = 6           # further minimum covers tried (figure 7)
     alpha: float = 100.0            # weight of the curvature smoothness of setup boundaries
@@ -60,8 +62,7 @@ class DecompositionSettings:
                                     # patches of their own, at the cost of more reorientations)
 
     def __post_init__(self):
-        if self.solver not in SOLVERS:
-            raise InputError(f"unknown solver '{self.solver}'", None, "choose exact or greedy")
+        SOLVERS.find(self.solver)
         if self.alternatives < 0 or self.boundary_smoothing < 0 or self.min_patch_cells < 1:
             raise InputError("alternatives and smoothing passes cannot be negative, patches need "
                              "at least one cell", None, "give e.g. 4 alternatives, 2 passes, 4 cells")
@@ -71,6 +72,7 @@ class DecompositionSettings:
 
 @dataclass
 class Patch:
+    """One machinable patch: its cells, setup and tool axis (part and setup frames, A/C)."""
     setup: int                  # index into Decomposition.setups
     cells: np.ndarray           # cell indices
     axis_index: int             # index into the accessibility's directions
@@ -83,6 +85,7 @@ class Patch:
 
 @dataclass
 class Setup:
+    """One fixture setup: the part's up direction and the frame that clamps it, and its patches."""
     orientation_index: int
     up: np.ndarray              # the part's direction pointing up on the table
     rotation: np.ndarray        # (3, 3): machine = rotation @ part + translation
@@ -92,6 +95,8 @@ class Setup:
 
 @dataclass
 class Decomposition:
+    """The result of `decompose`: setups and patches over the accessibility's cells, with the
+    covers and solutions tried."""
     accessibility: Accessibility
     settings: DecompositionSettings
     setups: list
@@ -227,15 +232,11 @@ class _CellGraph:
 
 def decompose(acc: Accessibility, settings: DecompositionSettings = DecompositionSettings(),
               progress=None) -> Decomposition:
+    """The fewest setups that reach every reachable cell, and their machinable patches (the
+    paper's section 4; see the module doc)."""
     report = progress or (lambda stage, fraction: None)
-    timings = {}
-    clock = time.perf_counter()
-
-    def lap(stage):
-        nonlocal clock
-        now = time.perf_counter()
-        timings[stage] = timings.get(stage, 0.0) + now - clock
-        clock = now
+    clock = Stopwatch()
+    timings, lap = clock.timings, clock.lap
 
     reachable = acc.accessible
     if not reachable.any():

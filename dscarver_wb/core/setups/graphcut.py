@@ -18,6 +18,8 @@ FORBIDDEN = 1e9
 
 
 def potts_energy(unary: np.ndarray, edges: np.ndarray, weights: np.ndarray, labels: np.ndarray) -> float:
+    """Data plus Potts smoothness energy of a labelling: unary[i, label_i] summed, plus the
+    weight of every edge whose ends differ."""
     data = unary[np.arange(len(labels)), labels].sum()
     return float(data + weights[labels[edges[:, 0]] != labels[edges[:, 1]]].sum())
 

@@ -33,6 +33,7 @@ ALIGNMENT = 0.01
 
 @dataclass
 class HeightFields:
+    """The height-field pre-segmentation: a region per cell and each region's tool direction."""
     cell_region: np.ndarray        # (N,) region of each cell, -1 where none applies
     region_direction: np.ndarray   # (R,) index into the directions of each region's axis
 

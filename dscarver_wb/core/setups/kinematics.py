@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..choices import KINEMATICS
 from ..errors import InputError
 
 
@@ -54,11 +55,9 @@ def ac_angles(axis_in_setup) -> tuple[float, float]:
 
 
 def axis_from_ac(a_deg: float, c_deg: float) -> np.ndarray:
+    """The tool axis in the setup frame of table positions (A, C), degrees."""
     a, c = np.radians(a_deg), np.radians(c_deg)
     return np.array([np.sin(a) * np.sin(c), np.sin(a) * np.cos(c), np.cos(a)])
-
-
-KINEMATICS = ("xyzac-trt", "3-axis")
 
 
 def rotary_matrix(a_deg: float, c_deg: float) -> np.ndarray:
@@ -76,8 +75,7 @@ def program_frame(rotation, translation, a_deg: float, c_deg: float, kinematics:
     xyzac-trt: the setup's fixture, then the table at (A, C): M = Rx(A) Rz(C) R, b = Rx Rz t.
     3-axis: a fixture of its own, turned so the tool axis is +Z (M = Rx(A) Rz(C) R, the same
     turn), its lowest point on the table and centred (as setup_frame)."""
-    if kinematics not in KINEMATICS:
-        raise InputError(f"unknown kinematics '{kinematics}'", None, "choose " + " or ".join(KINEMATICS))
+    kinematics = KINEMATICS.key(kinematics)
     rotation, translation = np.asarray(rotation, float), np.asarray(translation, float)
     turn = rotary_matrix(a_deg, c_deg)
     if kinematics == "xyzac-trt":

@@ -23,6 +23,8 @@ TIME_LIMIT_S = 60.0
 
 @dataclass
 class Cover:
+    """A minimum set cover, further covers of its size, Chvatal's greedy cover and the solver's
+    proof."""
     columns: list                   # one minimum cover, column indices of the input matrix
     alternatives: list              # further covers of the same size (lists of columns)
     greedy: list                    # Chvatal's greedy cover

@@ -22,6 +22,7 @@ ACCEPTED_G = {0, 1, 17, 21, 40, 43, 49, 54, 55, 56, 57, 58, 59, 80, 90, 98, 99}
 
 @dataclass(frozen=True)
 class Program:
+    """A program read back: per move its kind, end position (X Y Z A B C), feed and source line."""
     motion: np.ndarray      # (k,) 0 rapid, 1 feed, per move
     end: np.ndarray         # (k, 6) X Y Z A B C after each move (NaN: never set yet)
     feed: np.ndarray        # (k,) mm/min in force during each move
@@ -58,6 +59,8 @@ def _strip(line: str) -> str:
 
 
 def parse(text: str) -> Program:
+    """Read a program of G0/G1 moves (see the module doc); InputError with the line for anything
+    else."""
     position = np.full(6, np.nan)
     motion_mode, feed = None, np.nan
     motion, ends, feeds, lines = [], [], [], []

@@ -11,9 +11,10 @@
   surface there) splits the disc in two, and the point is a sharp turn when the smaller part covers
   under 30% of the disc (an integral-curvature estimate, Pottmann et al. 2009): a straight pass
   gives 50%, a 90 degree corner 25%, a circle of radius rho about 50% - r / (3 pi rho).
-- Path length (cutting) and machining time (core.planner). A path from core.finishing is timed as
-  the operation emits it: plunge over the last 2 mm at the plunge feed, the run at the cutting feed,
-  rapid retraction to 2 mm above its traverse height, rapid across and down.
+- Path length (cutting) and machining time (core.verify.planner). A path from core.finishing is
+  timed through the moves the operation emits (core.program.motion): plunge over the last 2 mm at
+  the plunge feed, the runs at the cutting feed, rapid retraction to 2 mm above the traverse
+  height, rapid across and down, and the plunge-feed leave.
 """
 
 from __future__ import annotations
@@ -23,33 +24,29 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..access.cells import random_surface_points
+from ..access.directions import perpendicular_frames
+from ..choices import PATTERNS
 from ..finish.pathrefine import arc_lengths
 from ..finish.scallop import Residual, densify, residual_of_runs
 from ..geometry.mesh import TriMesh, barycentric_points, face_areas, face_normals, vertex_normals
 from ..geometry.spatial import NearestPoints
 from ..setups.kinematics import rotary_matrix, rotation_to_z
+from ..program.motion import APPROACH_MM, CUT, PLUNGE, RAPID, finishing_moves, polyline
 from .planner import Machine, block_time, program_time
 
 SHARP_SAMPLES = 50_000
 SHARP_RADIUS = 0.2          # mm
 SHARP_SHARE = 0.3
-APPROACH = 2.0              # mm above the entry where the plunge starts (as the operation)
 WINDOW_STEP = 0.01          # mm between points of the local piece of path
 
 
 @dataclass(frozen=True)
 class SharpTurns:
+    """The sharp-turn samples of a path and the share of them that turn sharply."""
     share: float            # of the counted samples
     points: np.ndarray      # (k, 3) the samples
     sharp: np.ndarray       # (k,) bool
     coverage: np.ndarray    # (k,) smaller part of the disc / disc area (NaN at run ends)
-
-
-def _frames(normals: np.ndarray):
-    helper = np.where(np.abs(normals[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
-    e1 = np.cross(normals, helper)
-    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
-    return e1, np.cross(normals, e1)
 
 
 def sharp_turns(runs, normals, count: int = SHARP_SAMPLES, radius: float = SHARP_RADIUS,
@@ -85,7 +82,7 @@ def sharp_turns(runs, normals, count: int = SHARP_SAMPLES, radius: float = SHARP
             window = np.stack([np.interp(t, s, p[:, j]) for j in range(3)], axis=-1)   # (b, w, 3)
             normal = n[np.clip(np.searchsorted(s, at), 0, len(s) - 1)]
             normal = normal / np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300)
-            e1, e2 = _frames(normal)
+            e1, e2 = perpendicular_frames(normal)
             rel = window - window[:, centre:centre + 1]
             xy = np.stack([np.einsum("bwk,bk->bw", rel, e1), np.einsum("bwk,bk->bw", rel, e2)], axis=-1)
             cover = _disc_split(xy, centre, radius)
@@ -153,33 +150,26 @@ def gouge(centres_runs, part: NearestPoints, radius: float, spacing: float = 0.0
 
 
 def path_moves(path, machine: Machine = Machine()):
-    """(points, speeds) of the moves the operation makes for a core.finishing path, in a frame
-    whose +Z is the tool axis: plunge, runs, retractions and traverses."""
+    """(points, speeds) of the moves the operation makes for a core.finishing path
+    (core.program.motion, from SafeHeight 2 mm above the entry, no ClearanceHeight above it), in
+    a frame whose +Z is the tool axis: plunge, runs, retractions and traverses."""
     turn = rotation_to_z(path.axis)
     runs = [r @ turn.T for r in path.runs("tips")]
-    heights = list(path.link_heights)
-    points, speeds = [runs[0][0] + [0, 0, APPROACH]], []
-    for k, run in enumerate(runs):
-        if k:
-            top = heights[k - 1] + APPROACH     # along the axis = +Z here
-            points += [np.r_[runs[k - 1][-1][:2], top], np.r_[run[0][:2], top], run[0] + [0, 0, APPROACH]]
-            speeds += [machine.rapid] * 3
-        points.append(run[0])
-        speeds.append(machine.plunge)
-        points.extend(run[1:])
-        speeds.extend([machine.feed] * (len(run) - 1))
-    points.append(runs[-1][-1] + [0, 0, APPROACH])
-    speeds.append(machine.rapid)
-    return np.array(points), np.array(speeds)
+    safe = float(runs[0][0, 2]) + APPROACH_MM
+    points, kinds = polyline(finishing_moves(runs, list(path.link_heights), safe, safe))
+    speed = {RAPID: machine.rapid, PLUNGE: machine.plunge, CUT: machine.feed}
+    return points, np.array([speed[k] for k in kinds[1:]])
 
 
 def path_time(path, machine: Machine = Machine()) -> float:
+    """Seconds the operation's moves for `path` take under `machine`'s planner."""
     points, speeds = path_moves(path, machine)
     return block_time(points, speeds, machine)
 
 
 @dataclass(frozen=True)
 class Measurement:
+    """A path or program measured: runs, sharp turns, length, time, residual and gouge."""
     pattern: str
     segments: int
     sharp_share: float
@@ -252,18 +242,26 @@ def program_runs(program, rotation, translation, radius: float):
     return runs, axes
 
 
+def program_figures(program, runs, axes, part: NearestPoints, radius: float, machine: Machine = Machine(),
+                    sharp_count: int = SHARP_SAMPLES) -> dict:
+    """What is measured of one program from its runs alone (program_runs): cutting runs, sharp
+    turns, cutting length, planner time and the gouge against the part."""
+    return {"segments": len(runs), "sharp_turns": sharp_turns(runs, axes, sharp_count).share if runs else 0.0,
+            "path_length_mm": float(sum(arc_lengths(r)[-1] for r in runs)),
+            "time_s": program_time(program, machine), "gouge_mm": gouge(runs, part, radius) if runs else 0.0}
+
+
 def measure_program(program, rotation, translation, surface: TriMesh, part: TriMesh, radius: float,
                     target: float, machine: Machine = Machine(), sample_spacing: float = 0.06,
                     sharp_count: int = SHARP_SAMPLES, seed: int = 0) -> Measurement:
-    """The same measures for a G-code program (core.gcode.parse) of one setup; `surface` the
-    surface it finishes (model coordinates)."""
+    """The same measures for a G-code program (core.verify.gcode.parse) of one setup; `surface`
+    the surface it finishes (model coordinates)."""
     runs, axes = program_runs(program, rotation, translation, radius)
+    figures = program_figures(program, runs, axes, NearestPoints(part), radius, machine, sharp_count)
     points, normals = surface_samples(surface, sample_spacing, seed)
     res = residual_of_runs(points, normals, runs, radius, target)
-    turns = sharp_turns(runs, axes, sharp_count)
-    length = float(sum(arc_lengths(r)[-1] for r in runs))
-    return Measurement("program", len(runs), turns.share, length, program_time(program, machine), res,
-                       max(res.max_gouge, gouge(runs, NearestPoints(part), radius)))
+    return Measurement("program", figures["segments"], figures["sharp_turns"], figures["path_length_mm"],
+                       figures["time_s"], res, max(res.max_gouge, figures["gouge_mm"]))
 
 
 @dataclass(frozen=True)
@@ -296,14 +294,14 @@ def compare_variants(zigzag_stepover: str = "scallop") -> dict:
 def compare_patterns(surface: TriMesh, axis, cutter, settings, part: TriMesh | None = None,
                      machine: Machine = Machine(), variants: dict | None = None,
                      sample_spacing: float = 0.06, progress=None) -> Comparison:
-    """Each pattern (core.finishing.PATTERNS by default, or `variants`: label -> changes to
+    """Each pattern (core.choices.PATTERNS by default, or `variants`: label -> changes to
     `settings`, e.g. {"zigzag-constant": {"pattern": "zigzag", "zigzag_stepover": "constant"}})
     on the same patch, tool axis, cutter and settings, measured on the same surface samples."""
     from dataclasses import replace
 
-    from ..finish.finishing import PATTERNS, finish_surface
+    from ..finish.finishing import finish_surface
 
-    variants = variants or {p: {"pattern": p} for p in PATTERNS}
+    variants = variants or {p: {"pattern": p} for p in PATTERNS.keys}
     samples = surface_samples(surface, sample_spacing, settings.seed)
     paths, measurements = {}, {}
     for k, (label, changes) in enumerate(variants.items()):
@@ -350,11 +348,8 @@ def check_carve(sheet: dict, programs: dict, part: TriMesh, machine: Machine = M
         fixture = setup["fixture"]
         runs, axes = program_runs(program, fixture["rotation"], fixture["translation"], radius)
         every_run += runs
-        rows.append({"program": setup["program"], "segments": len(runs),
-                     "sharp_turns": sharp_turns(runs, axes, sharp_count).share if runs else 0.0,
-                     "path_length_mm": float(sum(arc_lengths(r)[-1] for r in runs)),
-                     "time_s": program_time(program, machine),
-                     "gouge_mm": gouge(runs, near, radius) if runs else 0.0})
+        rows.append({"program": setup["program"],
+                     **program_figures(program, runs, axes, near, radius, machine, sharp_count)})
     points, normals = surface_samples(part, sample_spacing, seed)
     res = residual_of_runs(points, normals, every_run, radius, target)
     return CarveCheck(rows, res, max([r["gouge_mm"] for r in rows] + [res.max_gouge]))

@@ -27,6 +27,8 @@ from ..errors import InputError
 
 @dataclass(frozen=True)
 class Machine:
+    """The machine the time estimate plans for: feeds, rapid rate, acceleration, junction
+    deviation."""
     feed: float = 500.0                 # mm/min, cutting
     rapid: float = 3000.0               # mm/min, G0 and the per-axis rate limit
     acceleration: float = 200.0         # mm/s^2 per linear axis
