@@ -12,7 +12,8 @@ WHEELHOUSE ?= $(HOME)/.cache/dscarver/wheels
 APT_PACKAGES := freecad-python3 python3-numpy python3-scipy python3-matplotlib libopenblas0-pthread \
                 libsuitesparse-dev \
                 python3-venv python3-dev \
-                cmake g++ make xvfb xauth
+                cmake g++ make xvfb xauth \
+                linuxcnc-uspace
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 DEMO_OUT := $(CURDIR)/out/demo
 

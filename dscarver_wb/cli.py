@@ -54,10 +54,12 @@ from .core.finish.finishing import FinishSettings
 from .core.geometry import meshio, validation
 from .core.geometry.inspection import part_facts
 from .core.geometry.mesh import scaled_to
+from .core.program.machine import find_machine, machine_names
 from .core.program.settings import ProgramSettings
 from .core.samples import models as sample_models
 from .core.setups.decomposition import DecompositionSettings
 from .core.verify.planner import Machine
+from .environment import resource
 from .results import ResultFolder, WriteError, check_file_target, replaced_file
 
 EXIT_INVALID_MESH, EXIT_UNUSABLE, EXIT_UNFINISHED, EXIT_NOT_WRITTEN = 1, 2, 3, 4
@@ -222,7 +224,8 @@ def _carve_options(args):
     finish["ZigZagStepover"] = ZIGZAG_STEPOVERS.prop(args.zigzag_stepover)
     if args.zigzag_angle is not None:
         finish.update(ZigZagAutoAngle=False, ZigZagAngle=args.zigzag_angle)
-    return CarveOptions(cutter_diameter=args.ball_diameter, flute_length=args.flute_length,
+    machine = find_machine(args.machine, [resource("machines")]) if getattr(args, "machine", None) else None
+    return CarveOptions(machine=machine, cutter_diameter=args.ball_diameter, flute_length=args.flute_length,
                         shank_diameter=args.shank_diameter, scallop=args.scallop, pattern=args.pattern,
                         post=args.post,
                         kinematics=getattr(args, "kinematics", KINEMATICS.key("3-axis")), feed=args.feed,
@@ -364,7 +367,7 @@ def cmd_measure(args) -> int:
             sheet = json.load(handle)
     except (OSError, ValueError) as exc:
         raise InputError(f"cannot read the setup sheet: {exc}", args.sheet, "give a <stem>-setups.json of dscarver carve")
-    if sheet.get("format") != "dscarver-setup-sheet/1":
+    if sheet.get("format") not in ("dscarver-setup-sheet/1", "dscarver-setup-sheet/2"):
         raise InputError("not a DSCarver setup sheet", args.sheet, "give a <stem>-setups.json of dscarver carve")
     folder = os.path.dirname(os.path.abspath(args.sheet))
     programs = {}
@@ -444,6 +447,9 @@ def add_finishing_arguments(command) -> None:
                               f"or the flat gap everywhere (constant); default {FINISH.zigzag_stepover}")
     command.add_argument("--post", choices=POSTS.keys, default=PROGRAM.post,
                          help=f"FreeCAD post-processor (default {PROGRAM.post})")
+    command.add_argument("--machine", metavar="FILE|NAME",
+                         help="the machine the programs are for: a dscarver-machine/1 file, or a shipped one ("
+                              + ", ".join(machine_names([resource("machines")])) + "); it sets kinematics and post")
     command.add_argument("--spindle", type=RATE, default=PROGRAM.spindle, metavar="RPM",
                          help=f"default {PROGRAM.spindle:g}")
     command.add_argument("--out", metavar="DIR",

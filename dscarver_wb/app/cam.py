@@ -87,6 +87,8 @@ def job_plans(decomposition, kinematics: str) -> list[JobPlan]:
     plans = []
     V = decomposition.accessibility.mesh.vertices
     for s, setup in enumerate(decomposition.setups):
+        if not setup.patches:      # nothing to machine from it: no program, no fixture
+            continue
         if kinematics == "xyzac-trt":
             plans.append(JobPlan(f"Setup{len(plans) + 1}", s, list(setup.patches), setup.rotation,
                                  setup.translation))
@@ -130,11 +132,41 @@ def attach_job_view(job) -> None:
     job.ViewObject.Proxy.deleteOnReject = False
 
 
-def carve_jobs(document, setups_obj, controller_factory, kinematics: str, **op_values) -> list:
+def table_sequence(decomposition, patches: list, machine) -> list:
+    """Per patch of one program, in order, (FlipA, CTurns): the table solution inside the
+    machine's limits that turns C least (core.program.machine) from C0, where every patch's
+    program leaves the table; an InputError names each patch the machine cannot tilt to."""
+    out, previous, missing = [], 0.0, []
+    for k in patches:
+        p = decomposition.patches[k]
+        chosen = machine.table_position(p.a_deg, p.c_deg, previous)
+        if chosen is None:
+            missing.append(f"patch {k + 1} (A {p.a_deg:.1f} or {-p.a_deg:.1f} deg)")
+            out.append((False, 0))
+            continue
+        a, c = chosen
+        flip = abs(a - p.a_deg) > 1e-9
+        base = p.c_deg + (180.0 if flip else 0.0)
+        out.append((flip, int(round((c - base) / 360.0))))
+    if missing:
+        low, high = machine.limits["a"]
+        raise InputError(f"{machine.name} cannot tilt its table to " + ", ".join(missing)
+                         + f": its A travel is {low:g} .. {high:g} deg", None,
+                         "carve with a smaller --tilt for this machine (or the machine file's limits), or "
+                         "use a machine that tilts further")
+    return out
+
+
+def carve_jobs(document, setups_obj, controller_factory, kinematics: str, machine=None, **op_values) -> list:
     """One Job per plan with one finishing operation per patch; `controller_factory(job_name)` makes
-    each new Job's tool controller. A Job made earlier for the same Setups object and plan is
-    reused (with its ball-end tool controller of the analysed diameter) and patches it already
-    finishes are skipped. Returns [(JobPlan, job, [new ops])]."""
+    each new Job's tool controller; `machine` (core.program.machine.MachineDefinition, default the
+    generic one of `kinematics`) chooses each patch's table solution and the programs' output. A
+    Job made earlier for the same Setups object and plan is reused (with its ball-end tool
+    controller of the analysed diameter) and patches it already finishes are skipped. Returns
+    [(JobPlan, job, [new ops])]."""
+    from ..core.program.machine import default_machine
+
+    machine = machine or default_machine(kinematics, "linuxcnc")
     decomposition = setups_obj.Proxy.result(setups_obj)
     V = decomposition.accessibility.mesh.vertices
     diameter = decomposition.accessibility.cutter.diameter
@@ -162,12 +194,13 @@ def carve_jobs(document, setups_obj, controller_factory, kinematics: str, **op_v
                 if getattr(op, "Setups", None) is not None and op.Setups.Name == setups_obj.Name
                 and getattr(op, "Surface", None) is None}
         ops = []
-        for k in plan.patches:
-            if k + 1 in done:
-                continue
+        todo = [k for k in plan.patches if k + 1 not in done]
+        positions = table_sequence(decomposition, todo, machine) if machine.rotary else [(False, 0)] * len(todo)
+        for n, (k, (flip, turns)) in enumerate(zip(todo, positions)):
             op = fermat_finish.create(job, controller, setups=setups_obj, patch=k + 1,
                                       name=f"{plan.name}Patch{k + 1}", label_suffix=suffix,
-                                      Kinematics=KINEMATICS.prop(kinematics),
+                                      Kinematics=KINEMATICS.prop(kinematics), Machine=machine.to_json(),
+                                      FlipA=flip, CTurns=turns, FirstInProgram=n == 0 and not done,
                                       **op_values)
             ops.append(op)
         built.append((plan, job, ops))

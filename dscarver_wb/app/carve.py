@@ -2,12 +2,16 @@
 part -> Accessibility -> Setups -> one CAM Job per setup with its tool controller and one Fermat
 finish per patch -> programs from FreeCAD's posts, a setup sheet and a report.
 
-Setup sheet (`<stem>-setups.json`, format dscarver-setup-sheet/1): a model point m (input file
+Setup sheet (`<stem>-setups.json`, format dscarver-setup-sheet/2): a model point m (input file
 coordinates, mm) sits at fixture point q = rotation m + translation, the part as clamped with the
-rotary axes at zero. With xyzac-trt a fixture point q sits at machine point Rx(A) Rz(C) q; the
-spindle axis is machine +Z; programmed X, Y, Z are the tool tip. With 3-axis there are no rotary
+rotary axes at zero, the fixture frame's origin at the machine's pivot (core.program.machine).
+The sheet holds the machine definition it was made for (inline) and its output mode: with `tcp`
+the programmed X, Y, Z are q, the tip in the table frame; with `machine` they are
+Rx(A) Rz(C) q + (I - Rx(A)) d (d the pivot's y and z offsets). With 3-axis there are no rotary
 words: each distinct tool axis is a setup of its own, its fixture rotation turning that axis to +Z.
-Patch tool axes are given in model coordinates, tip to spindle.
+Patch tool axes are given in model coordinates, tip to spindle; each patch names its tool (the
+sheet's `tools`) and its kind (finishing). Version 1 (no machine: the generic one, machine output)
+is still read by `dscarver measure`.
 """
 
 from __future__ import annotations
@@ -32,7 +36,7 @@ from ..results import (ResultFolder, WriteError, disk_full, folder_size, full_di
 from . import accessibility, cam, fermat_finish, progress, setups
 from .partmesh import mesh_to_feature
 
-SHEET_FORMAT = "dscarver-setup-sheet/1"
+SHEET_FORMAT = "dscarver-setup-sheet/2"
 
 
 _CUTTER, _FINISH, _PROGRAM = Cutter(), FinishSettings(), ProgramSettings()   # the defaults
@@ -52,6 +56,8 @@ class CarveOptions:
     kinematics: str = _PROGRAM.kinematics
     feed: float = _PROGRAM.feed             # mm/min, the paper's cutting feed
     spindle: float = _PROGRAM.spindle
+    machine: object = None                  # core.program.machine.MachineDefinition; None: the
+                                            # generic one of kinematics and post
     accessibility: dict = field(default_factory=dict)   # extra Accessibility properties
     setups: dict = field(default_factory=dict)          # extra Setups properties
     finish: dict = field(default_factory=dict)          # extra Fermat Finish properties
@@ -64,6 +70,16 @@ class CarveOptions:
 
     def program(self) -> ProgramSettings:
         return ProgramSettings(feed=self.feed, spindle=self.spindle, post=self.post, kinematics=self.kinematics)
+
+    def machine_definition(self):
+        """The machine (the one given, else the generic one of kinematics and post); a given one
+        sets kinematics and post."""
+        from ..core.program.machine import default_machine
+
+        if self.machine is not None:
+            self.kinematics, self.post = self.machine.kinematics, self.machine.post
+            return self.machine
+        return default_machine(self.kinematics, self.post)
 
     def cutter(self) -> Cutter:
         return Cutter.ball_end(self.cutter_diameter, flute_length=self.flute_length,
@@ -138,20 +154,23 @@ def carve_part(document, part, options: CarveOptions, listener=None, model: str 
     Setups, one Job per setup with its tool controller and operations, recomputed (`recompute`
     as above: the GUI passes one with FreeCAD's progress indicator). On any error every object it
     added is removed again, so the document is as it was."""
+    machine = options.machine_definition()
     options.check()
     timings = {}
     before = {o.Name for o in document.Objects}
+    values = dict(options.accessibility)
+    if machine.rotary:   # the decomposition asks only for tool axes the table can reach
+        values["TiltLimit"] = min(values.get("TiltLimit", 90.0), machine.max_tilt())
     try:
         started = time.perf_counter()
         analysis = accessibility.create(document, part, BallDiameter=options.cutter_diameter,
-                                        FluteLength=options.flutes, ShankDiameter=options.shank,
-                                        **options.accessibility)
+                                        FluteLength=options.flutes, ShankDiameter=options.shank, **values)
         decomposition = setups.create(document, analysis, **options.setups)
         recompute(document, [analysis, decomposition], listener)
         timings["accessibility_s"] = sum(analysis.Proxy.result(analysis).timings.values())
         timings["setups_s"] = time.perf_counter() - started - timings["accessibility_s"]
         jobs = cam.carve_jobs(document, decomposition, controller_factory(document, options),
-                              options.kinematics, **options.op_values())
+                              options.kinematics, machine, **options.op_values())
         started = time.perf_counter()
         recompute(document, [op for _, _, ops in jobs for op in ops], listener)
         timings["toolpaths_s"] = time.perf_counter() - started
@@ -173,6 +192,13 @@ def remove_added(document, before: set) -> None:
 
 def finish_document(mesh, axis, options: CarveOptions, listener=None, name: str = "DSCarver") -> Carving:
     """A new document with the surface and one Job finishing it along `axis`, 3-axis."""
+    machine = options.machine_definition()
+    if machine.rotary:   # finished 3-axis on it: its post, travel and safe height, no rotary words
+        import dataclasses
+
+        machine = dataclasses.replace(machine, kinematics="3-axis", output="machine",
+                                      limits={**machine.limits, "a": None, "c": None})
+        options.kinematics = "3-axis"
     options.check()
     axis = np.asarray(axis, dtype=float)
     if axis.shape != (3,) or not np.linalg.norm(axis) > 0:
@@ -186,7 +212,8 @@ def finish_document(mesh, axis, options: CarveOptions, listener=None, name: str 
         controller = controller_factory(document, options)(plan.name)
         job = cam.create_job(document, plan.name, mesh.vertices @ rotation.T + translation, controller)
         op = fermat_finish.create(job, controller, surface=surface, axis=axis, name="Setup1Surface",
-                                  Kinematics=KINEMATICS.prop("3-axis"), **options.op_values())
+                                  Kinematics=KINEMATICS.prop("3-axis"), Machine=machine.to_json(),
+                                  **options.op_values())
         started = time.perf_counter()
         recompute(document, [op], listener)
     except Exception:
@@ -202,11 +229,15 @@ def _matrix(m) -> list:
 
 def setup_sheet(carving: Carving, stem: str, model_file: str, scale_to: float | None = None) -> dict:
     o = carving.options
+    ops = [op for _, _, job_ops in carving.jobs for op in job_ops]
+    machine = ops[0].Proxy.machine(ops[0]) if ops else o.machine_definition()
+    tool = {"shape": "ballend", "diameter": float(o.cutter_diameter), "flute_length": float(o.flutes),
+            "shank_diameter": float(o.shank)}
+    number = int(getattr(ops[0].ToolController, "ToolNumber", 1)) if ops else 1
     sheet = {"format": SHEET_FORMAT, "units": "mm", "model": os.path.basename(model_file),
              "model_sha256": carving.digest, "scale_to": scale_to,
-             "kinematics": o.kinematics if carving.setups is not None else "3-axis",
-             "tool": {"shape": "ballend", "diameter": float(o.cutter_diameter),
-                      "flute_length": float(o.flutes), "shank_diameter": float(o.shank)},
+             "kinematics": machine.kinematics, "output": machine.output, "machine": machine.as_dict(),
+             "tool": tool, "tools": [{"number": number, **tool}],
              "scallop_height": float(o.scallop), "setups": []}
     for k, (plan, job, ops) in enumerate(carving.jobs):
         patches = []
@@ -214,7 +245,8 @@ def setup_sheet(carving: Carving, stem: str, model_file: str, scale_to: float | 
             report = json.loads(op.Report)
             patches.append({"name": op.Label, "tool_axis": [float(v) for v in report["axis"]],
                             "a": float(op.AAngle.Value), "c": float(op.CAngle.Value),
-                            "faces": int(report["faces"]), "area_mm2": float(report["area_mm2"])})
+                            "faces": int(report["faces"]), "area_mm2": float(report["area_mm2"]),
+                            "tool": int(getattr(op.ToolController, "ToolNumber", number)), "kind": "finishing"})
         sheet["setups"].append({"name": plan.name, "program": f"{stem}-setup{k + 1}.nc",
                                 "fixture": {"rotation": _matrix(plan.rotation),
                                             "translation": [float(v) for v in plan.translation]},

@@ -22,7 +22,8 @@ from ..core.choices import KINEMATICS, PATTERNS, ZIGZAG_STEPOVERS
 from ..core.errors import DSCarverError, InputError
 from ..core.finish.finishing import FinishSettings, finish_surface, patch_surface
 from ..core.geometry.mesh import TriMesh, surface_area
-from ..core.program.motion import APPROACH_MM, CUT, RAPID, finishing_moves
+from ..core.program.machine import MachineDefinition, default_machine, parse_machine
+from ..core.program.motion import APPROACH_MM, CUT, RAPID, finishing_moves, tracked
 from ..core.setups.kinematics import ac_angles, program_frame, setup_frame
 from . import progress
 from .feature import add_properties, failed
@@ -67,6 +68,16 @@ INPUTS = [
      _DEFAULTS.heat_iterations),
     ("App::PropertyInteger", "RefineIterations", "Finish", "Path refinement iterations", _DEFAULTS.refine_iterations),
     ("App::PropertyLength", "PointSpacing", "Finish", "Distance between path points", _DEFAULTS.point_spacing),
+    ("App::PropertyString", "Machine", "Machine",
+     "The machine the program is for (a dscarver-machine/1 definition, JSON): output mode, pivot, "
+     "travel limits, safe height; empty: the generic machine of Kinematics", ""),
+    ("App::PropertyBool", "FlipA", "Machine",
+     "Use the table's other solution for the same tool axis, (-A, C + 180) (chosen to stay in the "
+     "machine's A travel)", False),
+    ("App::PropertyInteger", "CTurns", "Machine",
+     "Whole turns added to C, so that C takes the shortest way from the previous patch", 0),
+    ("App::PropertyBool", "FirstInProgram", "Machine",
+     "The program's first operation: it writes the program's header (machine, output, work offset, tool)", True),
 ]
 RESULTS = [
     ("App::PropertyLength", "PathLength", "Length of the cutting runs"),
@@ -101,6 +112,7 @@ class FinishPlan:
     rotation: np.ndarray
     translation: np.ndarray
     clear_height: float         # lowest tip height (program Z) clearing the part, table turning or not
+    machine: MachineDefinition = None   # the machine the program is for (core.program.machine)
 
     @property
     def kinematics(self) -> str:
@@ -110,7 +122,7 @@ class FinishPlan:
         return points @ self.M.T + self.b
 
 
-def make_plan(surface, part, axis, rotation, translation, a, c, kinematics, rotary) -> FinishPlan:
+def make_plan(surface, part, axis, rotation, translation, a, c, kinematics, rotary, machine=None) -> FinishPlan:
     """The plan with its program frame computed once (core.setups.kinematics.program_frame) and
     the height that clears the part: its top in the program frame, and with a turning table its
     reach from the pivot."""
@@ -121,7 +133,7 @@ def make_plan(surface, part, axis, rotation, translation, a, c, kinematics, rota
     if rotary:
         top = max(top, float(np.linalg.norm(V @ fixture_rotation.T + fixture_translation, axis=1).max()))
     return FinishPlan(surface, part, np.asarray(axis, float), float(a), float(c), rotary, M, b,
-                      fixture_rotation, fixture_translation, top)
+                      fixture_rotation, fixture_translation, top, machine)
 
 
 class ObjectFermatFinish(PathOp.ObjectOp):
@@ -196,25 +208,61 @@ class ObjectFermatFinish(PathOp.ObjectOp):
                              "set SurfaceAxis to (0, 0, 1), Kinematics to XYZAC-TRT, or SurfaceFrame to Fixture")
         return axis
 
+    def machine(self, obj) -> MachineDefinition:
+        """The machine of the program (the Machine property, or the generic one of Kinematics)."""
+        kinematics = KINEMATICS.key(obj.Kinematics)
+        if not obj.Machine:
+            return default_machine(kinematics, "linuxcnc")
+        try:
+            data = json.loads(obj.Machine)
+        except ValueError as exc:
+            raise InputError(f"the Machine property is not a JSON machine definition ({exc})", obj.Label,
+                             "set it from a file of resources/machines, or leave it empty") from None
+        machine = parse_machine(data, f"{obj.Label}: Machine")
+        if machine.kinematics != kinematics:
+            raise InputError(f"the machine '{machine.name}' is {machine.kinematics}, the operation {kinematics}",
+                             obj.Label, f"set Kinematics to {KINEMATICS.prop(machine.kinematics)}")
+        return machine
+
+    def table(self, obj, machine: MachineDefinition, a: float, c: float) -> tuple:
+        """(A, C) the program turns the table to for the decomposition's (a, c): the other solution
+        with FlipA, C with CTurns whole turns; refused outside the machine's A or C travel."""
+        if obj.FlipA:
+            a, c = -a, c + 180.0
+        c += 360.0 * obj.CTurns
+        for axis, value in (("a", a), ("c", c)):
+            if not machine.within(axis, value):
+                low, high = machine.limits[axis]
+                raise InputError(f"the table would need {axis.upper()} {value:.2f} deg, outside the "
+                                 f"{axis.upper()} travel {low:g} .. {high:g} of {machine.name}", obj.Label,
+                                 "let DSCarver choose the table position (carve with --machine), toggle FlipA, "
+                                 "or use a machine that tilts further")
+        return a, c
+
     def plan(self, obj) -> FinishPlan:
         """What to finish and its program frame (FinishPlan)."""
         kinematics = KINEMATICS.key(obj.Kinematics)
+        machine = self.machine(obj)
         axis = self.surface_axis(obj)
         if obj.Surface is not None:
             surface = surface_mesh(obj.Surface)
             if obj.SurfaceFrame == "Fixture":
                 rotation, translation = setup_frame(axis, surface.vertices)
                 return make_plan(surface, surface, axis, rotation, translation, 0.0, 0.0, kinematics,
-                                 kinematics == "xyzac-trt")
+                                 kinematics == "xyzac-trt", machine)
             # The Job's frame: the document's coordinates, the table turned to the axis if needed.
             a, c = ac_angles(axis)
-            return make_plan(surface, surface, axis, np.eye(3), np.zeros(3), a, c, "xyzac-trt", a > 1e-6)
+            if a > 1e-6:
+                a, c = self.table(obj, machine, a, c)
+            return make_plan(surface, surface, axis, np.eye(3), np.zeros(3), a, c, "xyzac-trt", a > 1e-6, machine)
         decomposition = obj.Setups.Proxy.result(obj.Setups)
         patch = decomposition.patches[obj.Patch - 1]
         setup = decomposition.setups[patch.setup]
+        a, c = (self.table(obj, machine, patch.a_deg, patch.c_deg) if kinematics == "xyzac-trt"
+                else (patch.a_deg, patch.c_deg))
         return make_plan(patch_surface(decomposition, obj.Patch - 1), decomposition.accessibility.mesh,
-                         patch.axis, setup.rotation, setup.translation, patch.a_deg, patch.c_deg, kinematics,
-                         kinematics == "xyzac-trt")
+                         patch.axis, setup.rotation, setup.translation, a, c, kinematics,
+                         kinematics == "xyzac-trt", machine)
 
     # --- execution
     def opExecute(self, obj):
@@ -260,23 +308,48 @@ class ObjectFermatFinish(PathOp.ObjectOp):
                                  "analysis for this tool (link it as its ToolController)")
 
     def _emit(self, obj, result, plan: FinishPlan, clearance: float, safe: float):
+        machine = plan.machine
         runs = [plan.to_program(tips) for tips in result.runs("tips")]
         # Heights along the tool axis are program Z minus b_z (M's last row is the axis).
         heights = [h + plan.b[2] for h in result.link_heights]
         add = self.commandlist.append
         count = len(runs)
+        if obj.FirstInProgram:
+            for line in program_header(obj, machine):
+                add(Path.Command(f"({line})"))
         add(Path.Command(f"(DSCarver {PATTERNS.find(obj.Pattern).noun.lower()}: scallop "
                          f"{obj.ScallopHeight.Value:g} mm, {result.length:.1f} mm, {count} cutting "
                          f"run{'s' if count > 1 else ''})"))
+        if machine.post == "linuxcnc":     # blending within a tenth of the scallop target
+            add(Path.Command("G64", {"P": round(0.1 * obj.ScallopHeight.Value, 6)}))
+        retract = machine.safe_z is not None
+        if retract:
+            add_retract(add, machine)
         table = (plan.a, plan.c) if plan.rotary else None
+        moves = tracked(finishing_moves(runs, heights, clearance, safe, table, over_entry=retract))
         feeds = {CUT: self.horizFeed}
-        for move in finishing_moves(runs, heights, clearance, safe, table):
+        shown = []
+        for move in moves:
             if move.a is not None:
                 add(Path.Command(f"(tilt the table: A {plan.a:.3f} C {plan.c:.3f})"))
             words = move.words()
+            if move.x is not None and move.y is not None and move.z is not None:
+                point = np.array([[move.x, move.y, move.z]])
+                x, y, z = machine.tool_to_program(point, plan.a, plan.c)[0] if plan.rotary else point[0]
+                words.update(X=float(x), Y=float(y), Z=float(z))
+                shown.append((x, y, z))
             if move.kind != RAPID:
                 words["F"] = feeds.get(move.kind, self.vertFeed)
             add(Path.Command("G0" if move.kind == RAPID else "G1", words))
+        if retract:
+            add_retract(add, machine)
+        if plan.rotary:
+            # Back to A0 C0 after every patch: then FreeCAD's closing G0 to ClearanceHeight (which
+            # ObjectOp appends to every operation) is a plain descent above the upright part.
+            add(Path.Command("(the table back to A0 C0)"))
+            add(Path.Command("G0", {"A": 0.0, "C": 0.0}))
+        if shown:
+            (machine.check_travel if plan.rotary else machine.check_span)(np.array(shown), plan.a, plan.c, obj.Label)
 
     def _store(self, obj, result, plan: FinishPlan):
         summary = result.summary()
@@ -297,6 +370,31 @@ class ObjectFermatFinish(PathOp.ObjectOp):
         obj.PathLength, obj.CuttingRuns, obj.Points = 0.0, 0, 0
         obj.UnmachinableArea, obj.LiftedArea, obj.MaxLift = 0.0, 0.0, 0.0
         obj.Report = ""
+
+
+def add_retract(add, machine: MachineDefinition) -> None:
+    """G53 G0 Z: the spindle to the machine's safe height in machine coordinates (G0 first, so
+    that the G53 move is a rapid whatever motion mode was in force)."""
+    add(Path.Command("G0"))
+    add(Path.Command("G53", {"Z": machine.safe_z}))
+
+
+def program_header(obj, machine: MachineDefinition) -> list:
+    """The lines a program starts with: the machine, the output mode, where the work offset goes,
+    the tool, and that the program is for exactly this machine."""
+    tool = obj.ToolController
+    number = getattr(tool, "ToolNumber", 1) if tool is not None else 1
+    diameter = float(getattr(getattr(tool, "Tool", None), "Diameter", 0.0)) if tool is not None else 0.0
+    lines = [f"DSCarver program for {machine.name}: {machine.kinematics}, output {machine.output}"]
+    if machine.rotary and machine.output == "tcp":
+        lines.append("the controller's xyzac-trt kinematics must be on: X Y Z are the tool tip in the table frame")
+    elif machine.rotary:
+        lines.append("the controller's rotary kinematics must be off: X Y Z are machine coordinates from G54")
+    x, y, z = machine.rot_point
+    lines.append(f"set G54 at the pivot (machine X{x:g} Y{y:g} Z{z:g}): the fixture frame of the setup sheet starts there"
+                 if machine.rotary else "set G54 at the fixture origin of the setup sheet")
+    lines.append(f"tool T{int(number)}: {diameter:g} mm ball end; the program is made for exactly this machine")
+    return [line.replace("(", "[").replace(")", "]") for line in lines]
 
 
 def SetupProperties():

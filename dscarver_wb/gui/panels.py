@@ -17,6 +17,7 @@ from PySide import QtCore, QtGui
 from .. import report
 from ..core.choices import KINEMATICS, PATTERNS, SOLVERS, ZIGZAG_STEPOVERS
 from ..core.errors import DSCarverError
+from ..core.program.machine import find_machine, machine_names
 from ..environment import resource
 from . import QT_TRANSLATE_NOOP
 from . import progress as guiprogress
@@ -341,7 +342,8 @@ class CarvePanel(FormPanel):
 
     UI = "carve.ui"
     NAMES = ("CutterDiameter", "FluteLength", "ShankDiameter", "ScallopHeight", "Feed", "Spindle",
-             "Pattern", "Kinematics", "Solver", "CellCount", "DirectionCount", "OrientationCount")
+             "Pattern", "Kinematics", "Solver", "CellCount", "DirectionCount", "OrientationCount", "Machine")
+    GENERIC = QT_TRANSLATE_NOOP("DSCarver", "(generic: the kinematics above)")
 
     def __init__(self, part):
         from ..app.carve import CarveOptions
@@ -353,6 +355,7 @@ class CarvePanel(FormPanel):
         fill(self.widgets["Pattern"], PATTERNS.labels)
         fill(self.widgets["Kinematics"], KINEMATICS.props)
         fill(self.widgets["Solver"], SOLVERS.props)
+        fill(self.widgets["Machine"], [translate("DSCarver", self.GENERIC)] + machine_names([resource("machines")]))
         o, access, setups = CarveOptions(), AccessibilitySettings(), DecompositionSettings()
         self.set_values({"CutterDiameter": o.cutter_diameter, "FluteLength": o.flute_length or 0.0,
                          "ShankDiameter": o.shank_diameter or 0.0, "ScallopHeight": o.scallop, "Feed": o.feed,
@@ -364,9 +367,10 @@ class CarvePanel(FormPanel):
 
     def options(self):
         from ..app.carve import CarveOptions
-
         v = self.values()
-        return CarveOptions(cutter_diameter=v["CutterDiameter"], flute_length=v["FluteLength"] or None,
+        chosen = self.widgets["Machine"].currentIndex()
+        machine = find_machine(v["Machine"], [resource("machines")]) if chosen > 0 else None
+        return CarveOptions(machine=machine, cutter_diameter=v["CutterDiameter"], flute_length=v["FluteLength"] or None,
                             shank_diameter=v["ShankDiameter"] or None, scallop=v["ScallopHeight"],
                             pattern=PATTERNS.key(v["Pattern"]), kinematics=KINEMATICS.key(v["Kinematics"]),
                             feed=v["Feed"], spindle=v["Spindle"],

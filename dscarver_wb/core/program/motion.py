@@ -1,17 +1,20 @@
 """The moves of one finishing operation, in its program frame (tool axis +Z, X Y Z the tool tip).
 
-    at ClearanceHeight           G0 Z clearance (the table may turn only up here)
+    up                           G53 G0 Z: the spindle to the machine's safe height (machine frame),
+                                 before the table turns (or, without one, G0 Z ClearanceHeight)
     table                        G0 A C, when the program tilts the table
-    over the entry               G0 X Y, then G0 Z SafeHeight
+    over the entry               G0 X Y (and Z ClearanceHeight), then G0 Z SafeHeight
     first run                    G1 plunge to the entry at the vertical feed, the run at the
                                  horizontal feed
     each further run             G0 up to 2 mm above the height that clears the part along the
                                  traverse (at least SafeHeight, at most ClearanceHeight), G0
                                  across, G0 down to 2 mm above the run, G1 plunge, the run
-    leave                        G1 up to 2 mm above the last point (at least SafeHeight)
+    leave                        G1 up to 2 mm above the last point (at least SafeHeight), then the
+                                 G53 retract and the table back to A0 C0
 
-The FreeCAD operation writes these moves as Path commands and the time estimate plans the same
-moves, so what is timed is what is cut.
+The FreeCAD operation writes these moves as Path commands (in its machine's output mode, see
+core.program.machine) and the time estimate plans the same moves, so what is timed is what is cut.
+`tracked` gives every move with all of X, Y and Z, for outputs that need the whole point.
 """
 
 from __future__ import annotations
@@ -40,17 +43,21 @@ class Move:
 
 
 def finishing_moves(runs, link_heights, clearance: float, safe: float, table=None,
-                    approach: float = APPROACH_MM) -> list[Move]:
+                    approach: float = APPROACH_MM, over_entry: bool = False) -> list[Move]:
     """The moves of an operation cutting `runs` ((n, 3) tips, program frame) in order;
     `link_heights[k]` is the tip height that clears the part between runs k and k + 1;
-    `table` = (A, C) degrees when the program positions the rotary axes."""
-    moves = [Move(RAPID, z=float(clearance))]
+    `table` = (A, C) degrees when the program positions the rotary axes. `over_entry`: the tool
+    comes from a retract in the machine frame (G53, above everything), so the first move goes
+    straight to ClearanceHeight over the entry, X, Y and Z at once (a controller with TCP needs
+    all three); otherwise it rises to ClearanceHeight first and then crosses."""
+    moves = [] if over_entry else [Move(RAPID, z=float(clearance))]
     if table is not None:
         moves.append(Move(RAPID, a=round(float(table[0]), 4), c=round(float(table[1]), 4)))
     for k, run in enumerate(runs):
         x0, y0, z0 = (float(v) for v in run[0])
         if k == 0:
-            moves += [Move(RAPID, x=x0, y=y0), Move(RAPID, z=float(safe))]
+            first = [Move(RAPID, x=x0, y=y0, z=float(clearance))] if over_entry else [Move(RAPID, x=x0, y=y0)]
+            moves += first + [Move(RAPID, z=float(safe))]
         else:
             traverse = min(clearance, max(safe, float(link_heights[k - 1]) + approach))
             moves += [Move(RAPID, z=traverse), Move(RAPID, x=x0, y=y0),
@@ -75,3 +82,20 @@ def polyline(moves: list[Move], start=None) -> tuple[np.ndarray, list[str]]:
             points.append(position.copy())
             kinds.append(move.kind)
     return np.array(points).reshape(-1, 3), kinds
+
+
+def tracked(moves: list[Move]) -> list[Move]:
+    """The moves with X, Y and Z all written from the first move that fixes all three (the ones
+    before it kept as they are)."""
+    position = [None, None, None]
+    out = []
+    for move in moves:
+        for i, value in enumerate((move.x, move.y, move.z)):
+            if value is not None:
+                position[i] = value
+        moved = move.x is not None or move.y is not None or move.z is not None
+        if moved and None not in position:
+            out.append(Move(move.kind, *position, move.a, move.c))
+        else:
+            out.append(move)
+    return out

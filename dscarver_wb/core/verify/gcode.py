@@ -17,7 +17,9 @@ from ..errors import InputError
 
 AXES = ("X", "Y", "Z", "A", "B", "C")
 WORD = re.compile(r"([A-Za-z])\s*([-+]?(?:\d+\.?\d*|\.\d+))")
-ACCEPTED_G = {0, 1, 17, 21, 40, 43, 49, 54, 55, 56, 57, 58, 59, 80, 90, 98, 99}
+# G53 moves are in machine coordinates; read as given (the sheet's work offset at the pivot: a
+# retract above everything, never a cut). G64 sets the path tolerance.
+ACCEPTED_G = {0, 1, 17, 21, 40, 43, 49, 53, 54, 55, 56, 57, 58, 59, 64, 80, 90, 98, 99}
 
 
 @dataclass(frozen=True)

@@ -229,16 +229,22 @@ def _radius(path) -> float:
     return float(np.linalg.norm(path.locations.centres[0] - path.locations.tips[0]))
 
 
-def program_runs(program, rotation, translation, radius: float):
+def program_runs(program, rotation, translation, radius: float, machine=None):
     """Ball centres of a program's cutting runs in model coordinates, from its setup's fixture
-    (setup sheet: q = rotation m + translation) and the A/C words in force (none: 0)."""
+    (setup sheet: q = rotation m + translation), the A/C words in force (none: 0) and the
+    machine's output mode (core.program.machine; default the generic one: machine coordinates,
+    zero pivot); and each run's tool axis in model coordinates."""
+    from ..program.machine import default_machine
+
+    machine = machine or default_machine("xyzac-trt", "linuxcnc")
     rotation, translation = np.asarray(rotation, float), np.asarray(translation, float)
     runs, axes = [], []
     for (first, _), tips in zip(program.run_moves(), program.cutting_runs()):
-        turn = rotary_matrix(*np.nan_to_num(program.end[first, [3, 5]]))
-        M, b = turn @ rotation, turn @ translation
-        runs.append((tips + [0.0, 0.0, radius] - b) @ M)
-        axes.append(M.T @ [0.0, 0.0, 1.0])
+        a, c = np.nan_to_num(program.end[first, [3, 5]])
+        table_axis = rotary_matrix(a, c).T @ [0.0, 0.0, 1.0]
+        q = machine.program_to_table(tips, a, c)
+        runs.append((q + radius * table_axis - translation) @ rotation)
+        axes.append(rotation.T @ table_axis)
     return runs, axes
 
 
@@ -337,16 +343,20 @@ class CarveCheck:
 
 def check_carve(sheet: dict, programs: dict, part: TriMesh, machine: Machine = Machine(),
                 sample_spacing: float = 0.1, sharp_count: int = SHARP_SAMPLES, seed: int = 0) -> CarveCheck:
-    """Measure the programs of a setup sheet (core.app's dscarver-setup-sheet/1; `programs`: file
-    name -> parsed program) against the part in the sheet's model coordinates."""
+    """Measure the programs of a setup sheet (app.carve's dscarver-setup-sheet/1 or /2; `programs`:
+    file name -> parsed program) against the part in the sheet's model coordinates."""
+    from ..program.machine import default_machine, parse_machine
+
     radius = float(sheet["tool"]["diameter"]) / 2.0
     target = float(sheet["scallop_height"])
+    definition = parse_machine(sheet["machine"], "the setup sheet's machine") if "machine" in sheet else \
+        default_machine(sheet.get("kinematics", "xyzac-trt"), "linuxcnc")
     near = NearestPoints(part)
     rows, every_run = [], []
     for setup in sheet["setups"]:
         program = programs[setup["program"]]
         fixture = setup["fixture"]
-        runs, axes = program_runs(program, fixture["rotation"], fixture["translation"], radius)
+        runs, axes = program_runs(program, fixture["rotation"], fixture["translation"], radius, definition)
         every_run += runs
         rows.append({"program": setup["program"],
                      **program_figures(program, runs, axes, near, radius, machine, sharp_count)})

@@ -1,0 +1,148 @@
+"""Programs proven in the real controller's interpreter: LinuxCNC's own `rs274` (Debian's
+linuxcnc-uspace, installed by make setup) reads every program of a part carved for the sample
+xyzac-trt trunnion, in both output modes, and its canonical moves (not our .nc text) are mapped
+back by LinuxCNC's documented xyzac-trt convention, written out here on its own:
+
+    tcp      X, Y, Z are q, the tool tip in the table frame (kinematics on, M428)
+    machine  X, Y, Z are Rx(A) Rz(C) q + (I - Rx(A)) (0, y_offset, z_offset) (identity kinematics)
+    tool axis in the table frame (sin A sin C, sin A cos C, cos A); model point m = R^T (q - t)
+
+and checked as a machinist would: the interpreter accepts them, the ball never goes into the part
+and touches it where it cuts, A stays inside the trunnion's -100 .. +50 degrees, the table turns
+only on rapids and only with the spindle retracted in the machine frame (G53), and it ends at A0 C0."""
+
+import json
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dscarver_wb.core.geometry import meshio
+from dscarver_wb.core.geometry.spatial import NearestPoints
+from dscarver_wb.core.samples.models import blob
+
+DSCARVER = [sys.executable, "-m", "dscarver_wb.cli"]
+QUICK = ["--cells", "300", "--directions", "200", "--orientations", "150", "--heat-iterations", "1",
+         "--refine-iterations", "2", "--point-spacing", "0.3", "--scallop", "0.1"]
+MOVE = re.compile(r"(STRAIGHT_TRAVERSE|STRAIGHT_FEED)\(([^)]*)\)")
+RADIUS = 2.0
+A_TRAVEL = (-100.0, 50.0)
+
+
+def rs274():
+    path = shutil.which("rs274")
+    if path is None:
+        pytest.fail("LinuxCNC's rs274 is not installed: run make setup (it installs linuxcnc-uspace)")
+    return path
+
+
+def canonical_moves(program: Path, folder: Path):
+    """(feed?, X Y Z A B C) of every straight move LinuxCNC's interpreter makes of `program`."""
+    table = folder / "tool.tbl"
+    table.write_text("T1 P1 Z0 D4\n")
+    out = folder / (program.stem + ".canon")
+    done = subprocess.run([rs274(), "-t", str(table), "-g", str(program), str(out)], capture_output=True,
+                          text=True, timeout=120)
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert (done.stdout + done.stderr).strip() == "executing", done.stdout + done.stderr   # no message
+    kinds, points = [], []
+    for line in out.read_text().splitlines():
+        match = MOVE.search(line)
+        if match:
+            kinds.append(match.group(1) == "STRAIGHT_FEED")
+            points.append([float(v) for v in match.group(2).split(",")])
+    return np.array(kinds), np.array(points)
+
+
+def rx(a):
+    a = np.radians(a)
+    return np.array([[1, 0, 0], [0, np.cos(a), -np.sin(a)], [0, np.sin(a), np.cos(a)]])
+
+
+def rz(c):
+    c = np.radians(c)
+    return np.array([[np.cos(c), -np.sin(c), 0], [np.sin(c), np.cos(c), 0], [0, 0, 1]])
+
+
+def table_tips(point, output, offset):
+    """q of one canonical position (LinuxCNC's convention above)."""
+    p, a, c = point[:3], point[3], point[5]
+    if output == "tcp":
+        return p
+    return (rx(a) @ rz(c)).T @ (p - (offset - rx(a) @ offset))
+
+
+@pytest.fixture(scope="module")
+def carved(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("linuxcnc")
+    part = folder / "blob.stl"
+    meshio.write_mesh(part, blob(4))
+    results = {}
+    for machine in ("linuxcnc-xyzac-trt", "linuxcnc-xyzac-trt-machine"):
+        out = folder / machine
+        done = subprocess.run(DSCARVER + ["carve", str(part), *QUICK, "--machine", machine, "--out", str(out)],
+                              capture_output=True, text=True, timeout=600)
+        assert done.returncode == 0, done.stderr
+        results[machine] = out
+    return folder, part, results
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("machine", ["linuxcnc-xyzac-trt", "linuxcnc-xyzac-trt-machine"])
+def test_linuxcnc_reads_every_program_and_the_ball_follows_the_part(carved, machine):
+    folder, part, results = carved
+    sheet = json.loads((results[machine] / "blob-setups.json").read_text())
+    assert sheet["format"] == "dscarver-setup-sheet/2" and sheet["machine"]["name"].startswith("LinuxCNC sample")
+    output = sheet["output"]
+    offset = np.array([0.0, sheet["machine"]["pivot"]["y_offset"], sheet["machine"]["pivot"]["z_offset"]])
+    assert offset[1] != 0 and offset[2] != 0
+    safe_z = sheet["machine"]["safe_z"]
+    near = NearestPoints(meshio.read_mesh(part))
+    every_distance = []
+    for setup in sheet["setups"]:
+        feed, moves = canonical_moves(results[machine] / setup["program"], folder)
+        R = np.array(setup["fixture"]["rotation"])
+        t = np.array(setup["fixture"]["translation"])
+        a, c = moves[:, 3], moves[:, 5]
+        assert a.min() >= A_TRAVEL[0] - 1e-6 and a.max() <= A_TRAVEL[1] + 1e-6
+        turned = np.flatnonzero((np.abs(np.diff(a)) > 1e-9) | (np.abs(np.diff(c)) > 1e-9)) + 1
+        assert len(turned) >= 2 * len(setup["patches"])          # to each patch's A, C and back
+        for k in turned:
+            assert not feed[k], "the table turns during a feed move"
+            before = moves[k - 1]
+            assert not feed[k - 1] and abs(before[2] - safe_z) < 1e-9, "the table turns below the safe height"
+            assert np.allclose(before[:3], moves[k, :3])            # the rotary move moves nothing else
+        assert np.allclose(moves[-1, [3, 5]], 0.0) or np.allclose(moves[turned[-1], [3, 5]], 0.0)
+        # The feed moves, mapped back to the model: ball centres on the part, never in it.
+        centres = []
+        for point in moves[feed]:
+            q = table_tips(point, output, offset)
+            axis = (rx(point[3]) @ rz(point[5])).T @ [0.0, 0.0, 1.0]
+            centres.append((q + RADIUS * axis - t) @ R)
+        distance = near.nearest(np.array(centres))[0]
+        assert distance.min() > RADIUS - 0.005, f"gouge of {RADIUS - distance.min():.4f} mm"
+        every_distance.append(distance)
+    distance = np.concatenate(every_distance)
+    assert np.median(distance) < RADIUS + 0.01      # the ball touches the part where it cuts
+    assert np.mean(distance < RADIUS + 0.02) > 0.9
+
+
+@pytest.mark.slow
+def test_both_output_modes_cut_the_same_path(carved):
+    folder, _, results = carved
+    paths = {}
+    for machine, out in results.items():
+        sheet = json.loads((out / "blob-setups.json").read_text())
+        offset = np.array([0.0, 20.0, 10.0])
+        model = []
+        for setup in sheet["setups"]:
+            feed, moves = canonical_moves(out / setup["program"], folder)
+            R, t = np.array(setup["fixture"]["rotation"]), np.array(setup["fixture"]["translation"])
+            model.append(np.array([(table_tips(p, sheet["output"], offset) - t) @ R for p in moves[feed]]))
+        paths[machine] = np.vstack(model)
+    tcp, machine = paths["linuxcnc-xyzac-trt"], paths["linuxcnc-xyzac-trt-machine"]
+    assert tcp.shape == machine.shape and np.abs(tcp - machine).max() < 2e-3   # 3 decimals in the programs
