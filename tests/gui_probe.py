@@ -356,7 +356,9 @@ def step_faces_finish(out):
     out["ok_enabled"] = click_ok()
     out.update({"surface": [op.Surface[0].Name, list(op.Surface[1])], "state": list(op.State),
                 "runs": op.CuttingRuns, "label": op.Label})
-    zs = [c.Parameters["Z"] for c in op.Path.Commands if c.Name == "G1" and "X" in c.Parameters]
+    feeds = [c.Parameters.get("F", 0.0) for c in op.Path.Commands if c.Name == "G1"]
+    cut = max(feeds)   # cutting moves run at the horizontal feed; plunge and leave at the vertical
+    zs = [c.Parameters["Z"] for c in op.Path.Commands if c.Name == "G1" and c.Parameters.get("F") == cut]
     out["cut_z_range"] = [min(zs), max(zs)]
 
 
@@ -434,6 +436,8 @@ def step_carve(out):
     pump(0.3)
     panel = panels.current
     out.update({"panel": type(panel).__name__})
+    machine = panel.widgets["Machine"]
+    out["machines"] = [machine.itemText(k) for k in range(machine.count())]
     panel.widgets["ScallopHeight"].setProperty("rawValue", 3.0)
     pump(0.1)
     out["message_big_scallop"] = panel.messages.label.text()
@@ -450,6 +454,7 @@ def step_carve(out):
         out["ops"] = [[op.Label for op in ops] for _, _, ops in carving.jobs]
         out["states"] = [list(op.State) for _, _, ops in carving.jobs for op in ops]
         out["setups"] = carving.setups.SetupCount
+        out["op_machines"] = sorted({json.loads(op.Machine)["name"] for _, _, ops in carving.jobs for op in ops})
     out["added_objects"] = len(document.Objects) - before
 
 

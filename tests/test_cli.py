@@ -172,7 +172,7 @@ def test_carve_writes_programs_sheet_report_and_document(tmp_path):
     assert "  no path: " in result.stdout and "unreached" in result.stdout
     sheet = json.loads((out / "tee-setups.json").read_text())
     report = json.loads((out / "tee-report.json").read_text())
-    assert sheet["format"] == "dscarver-setup-sheet/1" and sheet["kinematics"] == "xyzac-trt"
+    assert sheet["format"] == "dscarver-setup-sheet/2" and sheet["kinematics"] == "xyzac-trt"
     assert sheet["tool"] == {"shape": "ballend", "diameter": 4.0, "flute_length": 8.0, "shank_diameter": 4.0}
     assert len(sheet["setups"]) == report["setups"] == 2
     for k, setup in enumerate(sheet["setups"], start=1):

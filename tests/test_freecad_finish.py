@@ -121,7 +121,7 @@ class TestCarveXYZAC(CarvedBlob):
                 self.assertTrue(np.allclose(turn @ patch["tool_axis"], [0, 0, 1], atol=1e-9))
 
     def test_the_setup_sheet_says_what_a_machinist_needs(self):
-        self.assertEqual(self.sheet["format"], "dscarver-setup-sheet/1")
+        self.assertEqual(self.sheet["format"], "dscarver-setup-sheet/2")
         self.assertEqual(self.sheet["tool"]["shape"], "ballend")
         self.assertEqual(self.sheet["scallop_height"], SCALLOP)
         total = sum(p["area_mm2"] for s in self.sheet["setups"] for p in s["patches"])
@@ -415,7 +415,10 @@ class TestSurfaceInTheJobsFrame(unittest.TestCase):
         self.assertNotIn("Invalid", op.State, op.getStatusString())
         self.assertAlmostEqual(op.AAngle.Value, np.degrees(np.arctan(0.5)), places=6)
         rotary = [c for c in op.Path.Commands if "A" in c.Parameters]
-        self.assertEqual([c.Name for c in rotary], ["G0"])
+        # The table turns on a rapid to the axis, and back to A0 C0 after the patch.
+        self.assertEqual([c.Name for c in rotary], ["G0", "G0"])
+        self.assertAlmostEqual(rotary[0].Parameters["A"], op.AAngle.Value, places=3)
+        self.assertEqual((rotary[1].Parameters["A"], rotary[1].Parameters["C"]), (0.0, 0.0))
         op.Kinematics = "3-Axis"
         self.document.recompute()
         self.assertIn("Invalid", op.State)

@@ -189,6 +189,9 @@ def test_carve_panel_builds_the_whole_chain(gui):
     assert all(state == ["Up-to-date"] for state in out["states"])
     # Names say whose they are: the document already holds another decomposition.
     assert all(" of " in label for label in out["jobs"])
+    # The machine is chosen in the panel: the generic one of the kinematics first, then the shipped ones.
+    assert out["machines"][0].startswith("(generic") and "linuxcnc-xyzac-trt" in out["machines"]
+    assert out["op_machines"] == ["generic 3-axis, pivot at the work origin"]
 
 
 def test_compare_panel_shows_table_2_and_figure_16(gui):

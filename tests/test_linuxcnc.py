@@ -146,3 +146,58 @@ def test_both_output_modes_cut_the_same_path(carved):
         paths[machine] = np.vstack(model)
     tcp, machine = paths["linuxcnc-xyzac-trt"], paths["linuxcnc-xyzac-trt-machine"]
     assert tcp.shape == machine.shape and np.abs(tcp - machine).max() < 2e-3   # 3 decimals in the programs
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("machine, kinematics", [("linuxcnc-xyzac-trt", "xyzac"),
+                                                 ("linuxcnc-xyzac-trt-machine", "identity")])
+def test_linuxcncs_simulator_runs_the_program_and_its_joints_keep_the_ball_on_the_part(carved, machine, kinematics):
+    """LinuxCNC's own simulator of the sample trunnion (tests/linuxcnc_sim.py: its kinematics,
+    trajectory planner and servo loop, headless) runs the first program into its cutting, in the
+    5-axis mode (M428) for tcp output and in identity kinematics for machine output; the joint
+    positions it reports, mapped back through the trunnion's geometry, keep the ball on the part."""
+    from . import linuxcnc_sim
+
+    _, part, results = carved
+    out = results[machine]
+    sheet = json.loads((out / "blob-setups.json").read_text())
+    setup = sheet["setups"][0]
+    program = out / setup["program"]
+    lines = program.read_text().splitlines()
+    first_cut = next(k for k, line in enumerate(lines, 1) if line.startswith("G1"))
+    run = linuxcnc_sim.run(str(program), kinematics, first_cut + 250)
+    assert not run["errors"], run["errors"]
+    samples = np.array(run["samples"])
+    assert samples[:, 0].max() >= first_cut + 200, "the simulator stopped before cutting"
+    joints = samples[:, 2:7]
+    a, c = joints[:, 3], joints[:, 4]
+    assert a.min() >= A_TRAVEL[0] - 1e-6 and a.max() <= A_TRAVEL[1] + 1e-6
+    offset = np.array([0.0, 20.0, 10.0])
+    R, t = np.array(setup["fixture"]["rotation"]), np.array(setup["fixture"]["translation"])
+    cutting = (samples[:, 1] == 2) & (samples[:, 0] > first_cut)     # feed moves of the run
+    assert cutting.sum() > 100
+    centres = []
+    for j in joints[cutting]:
+        # Whatever the kinematics mode, the joints are where the tip is on the machine.
+        q = (rx(j[3]) @ rz(j[4])).T @ (j[:3] - (offset - rx(j[3]) @ offset))
+        axis = (rx(j[3]) @ rz(j[4])).T @ [0.0, 0.0, 1.0]
+        centres.append((q + RADIUS * axis - t) @ R)
+    distance = NearestPoints(meshio.read_mesh(part)).nearest(np.array(centres))[0]
+    # The programs' G64 P allows LinuxCNC's blending a tenth of the 0.1 mm target.
+    assert distance.min() > RADIUS - 0.012, f"gouge of {RADIUS - distance.min():.4f} mm"
+    assert np.median(np.abs(distance - RADIUS)) < 0.005
+
+
+@pytest.mark.slow
+def test_a_move_outside_the_machines_travel_stops_the_carve_before_any_file_is_written(carved, tmp_path):
+    _, part, _ = carved
+    data = json.loads(Path(__file__).resolve().parents[1].joinpath("resources", "machines",
+                                                                     "linuxcnc-xyzac-trt.json").read_text())
+    data["limits"]["x"] = [-10, 10]          # far less than the 60 mm blob needs
+    small = tmp_path / "small.json"
+    small.write_text(json.dumps(data))
+    out = tmp_path / "out"
+    done = subprocess.run(DSCARVER + ["carve", str(part), *QUICK, "--machine", str(small), "--out", str(out)],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    assert "outside the travel -10 .. 10 mm" in done.stderr and not out.exists()

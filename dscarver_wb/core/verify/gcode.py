@@ -17,8 +17,9 @@ from ..errors import InputError
 
 AXES = ("X", "Y", "Z", "A", "B", "C")
 WORD = re.compile(r"([A-Za-z])\s*([-+]?(?:\d+\.?\d*|\.\d+))")
-# G53 moves are in machine coordinates; read as given (the sheet's work offset at the pivot: a
-# retract above everything, never a cut). G64 sets the path tolerance.
+# G53 moves are in machine coordinates, whose relation to the program's is the work offset on the
+# machine: their axes read as +inf (a retract above everything, never a cut). G64 sets the path
+# tolerance.
 ACCEPTED_G = {0, 1, 17, 21, 40, 43, 49, 53, 54, 55, 56, 57, 58, 59, 64, 80, 90, 98, 99}
 
 
@@ -75,7 +76,7 @@ def parse(text: str) -> Program:
         if leftover:
             raise InputError(f"cannot read '{raw.strip()}'", f"line {number}", "give a program of G0/G1 moves")
         target = position.copy()
-        moved = False
+        moved = machine_frame = False
         for letter, value in words:
             letter = letter.upper()
             v = float(value)
@@ -86,6 +87,7 @@ def parse(text: str) -> Program:
                                      "only G0/G1 moves in absolute millimetres are checked")
                 if code in (0, 1):
                     motion_mode = code
+                machine_frame |= code == 53
             elif letter in AXES:
                 target[AXES.index(letter)] = v
                 moved = True
@@ -96,6 +98,10 @@ def parse(text: str) -> Program:
             else:
                 raise InputError(f"the word {letter}{value} is not supported", f"line {number}",
                                  "only G0/G1 moves in absolute millimetres are checked")
+        if moved and machine_frame:
+            for letter, _ in words:
+                if letter.upper() in AXES:
+                    target[AXES.index(letter.upper())] = np.inf
         if moved:
             if motion_mode is None:
                 raise InputError("a move before any G0 or G1", f"line {number}", "start moves with G0 or G1")

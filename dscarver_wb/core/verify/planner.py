@@ -90,22 +90,28 @@ def block_time(points: np.ndarray, speeds: np.ndarray, machine: Machine = Machin
 
 
 def program_time(program, machine: Machine = Machine()) -> float:
-    """Seconds to run a parsed program (core.gcode.Program): G0 at the rapid rate, G1 at its F
-    (the machine's feed where none is set), rotary moves at the rotary rate with the planner
-    stopped around them. The first move, from an unknown position, is not timed."""
+    """Seconds to run a parsed program (core.verify.gcode.Program): G0 at the rapid rate, G1 at
+    its F (the machine's feed where none is set), rotary moves at the rotary rate with the planner
+    stopped around them. Moves from or to a position not known in program coordinates (the first
+    move; a G53 retract in machine coordinates) are not timed, except their rotary part."""
     total, chunk, speeds = 0.0, [], []
-    previous = None
+    previous, rotary = None, None
     for k in range(program.count):
         end = program.end[k]
-        if previous is None or np.isnan(previous[:3]).any():
-            previous = end
-            chunk, speeds = [end[:3]], []
-            continue
-        before, after = np.nan_to_num(previous[3:]), np.nan_to_num(end[3:])
-        if not np.allclose(before, after, atol=1e-9):
+        after = np.nan_to_num(end[3:])
+        if rotary is not None and not np.allclose(rotary, after, atol=1e-9):
             total += block_time(np.array(chunk), np.array(speeds), machine) if speeds else 0.0
-            total += float(np.abs(after - before).max()) / machine.rotary_rate * 60.0
-            chunk, speeds = [previous[:3]], []
+            total += float(np.abs(after - rotary).max()) / machine.rotary_rate * 60.0
+            chunk, speeds = ([previous[:3]] if previous is not None else []), []
+        rotary = after
+        if not np.isfinite(end[:3]).all():
+            if speeds:
+                total += block_time(np.array(chunk), np.array(speeds), machine)
+            previous, chunk, speeds = None, [], []
+            continue
+        if previous is None:
+            previous, chunk, speeds = end, [end[:3]], []
+            continue
         if program.motion[k] == 0:
             speed = machine.rapid
         else:
