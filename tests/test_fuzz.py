@@ -90,14 +90,21 @@ def really_valid(mesh) -> bool:
     return signed_volume(V, F) > 0
 
 
-@FUZZ
-@given(mutated())
-def test_mutated_mesh_files_are_read_or_refused_never_crash(case):
+@contextlib.contextmanager
+def mesh_file(case):
+    """The mutated bytes as a file of their format, for the length of the block."""
     fmt, data = case
     with tempfile.TemporaryDirectory() as folder:
         path = os.path.join(folder, f"fuzz.{fmt}")
         with open(path, "wb") as handle:
             handle.write(data)
+        yield path
+
+
+@FUZZ
+@given(mutated())
+def test_mutated_mesh_files_are_read_or_refused_never_crash(case):
+    with mesh_file(case) as path:
         try:
             mesh = meshio.read_mesh(path)
             report = validation.validate(mesh)
@@ -140,11 +147,7 @@ def test_random_options_are_parsed_or_refused_in_one_line(command, words):
 @settings(max_examples=25, deadline=None, derandomize=True, database=None, suppress_health_check=list(HealthCheck))
 @given(mutated())
 def test_the_command_never_shows_a_traceback_nor_calls_a_broken_mesh_valid(case):
-    fmt, data = case
-    with tempfile.TemporaryDirectory() as folder:
-        path = os.path.join(folder, f"fuzz.{fmt}")
-        with open(path, "wb") as handle:
-            handle.write(data)
+    with mesh_file(case) as path:
         result = subprocess.run([sys.executable, "-m", "dscarver_wb.cli", "inspect", path], capture_output=True,
                                 text=True, timeout=60)
         assert "Traceback" not in result.stderr, result.stderr

@@ -170,8 +170,7 @@ def test_linuxcncs_simulator_runs_the_program_and_its_joints_keep_the_ball_on_th
     samples = np.array(run["samples"])
     assert samples[:, 0].max() >= first_cut + 200, "the simulator stopped before cutting"
     joints = samples[:, 2:7]
-    a, c = joints[:, 3], joints[:, 4]
-    assert a.min() >= A_TRAVEL[0] - 1e-6 and a.max() <= A_TRAVEL[1] + 1e-6
+    assert joints[:, 3].min() >= A_TRAVEL[0] - 1e-6 and joints[:, 3].max() <= A_TRAVEL[1] + 1e-6
     offset = np.array([0.0, 20.0, 10.0])
     R, t = np.array(setup["fixture"]["rotation"]), np.array(setup["fixture"]["translation"])
     cutting = (samples[:, 1] == 2) & (samples[:, 0] > first_cut)     # feed moves of the run
