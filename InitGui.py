@@ -15,6 +15,14 @@ class DSCarverWorkbench(FreeCADGui.Workbench):
     del resource, Qt
 
     def Initialize(self):
+        from dscarver_wb import environment
+
+        missing = environment.missing_packages()
+        if missing:   # a plain install: say what to do instead of failing on the first import
+            import FreeCAD
+
+            FreeCAD.Console.PrintError(environment.first_run_message(missing))
+            return
         from commands import COMMAND_NAMES, register
 
         from dscarver_wb.app.pathcompat import cam_command

@@ -4,4 +4,4 @@
 FreeCAD side (tessellation, document objects); `commands/` at the repository root holds GUI commands.
 """
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
