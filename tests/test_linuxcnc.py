@@ -126,6 +126,13 @@ def test_linuxcnc_reads_every_program_and_the_ball_follows_the_part(carved, mach
         distance = near.nearest(np.array(centres))[0]
         assert distance.min() > RADIUS - 0.005, f"gouge of {RADIUS - distance.min():.4f} mm"
         every_distance.append(distance)
+        # Every rapid that moves ends with the ball at least 2 mm from the part (the plunge at
+        # feed goes on from there); the G53 retracts are above everything.
+        ends = [k for k in np.flatnonzero(~feed)[1:] if not np.allclose(moves[k], moves[k - 1])
+                and abs(moves[k, 2] - safe_z) > 1e-9]
+        balls = [(table_tips(moves[k], output, offset) + RADIUS * (rx(moves[k, 3]) @ rz(moves[k, 5])).T
+                  @ [0.0, 0.0, 1.0] - t) @ R for k in ends]
+        assert near.nearest(np.array(balls))[0].min() > RADIUS + 2.0 - 1e-3
     distance = np.concatenate(every_distance)
     assert np.median(distance) < RADIUS + 0.01      # the ball touches the part where it cuts
     assert np.mean(distance < RADIUS + 0.02) > 0.9

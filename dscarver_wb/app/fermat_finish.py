@@ -326,7 +326,9 @@ class ObjectFermatFinish(PathOp.ObjectOp):
         if retract:
             add_retract(add, machine)
         table = (plan.a, plan.c) if plan.rotary else None
-        moves = tracked(finishing_moves(runs, heights, clearance, safe, table, over_entry=retract))
+        entries = [h + plan.b[2] for h in result.entry_heights] if result.entry_heights else None
+        moves = tracked(finishing_moves(runs, heights, clearance, safe, table, over_entry=retract,
+                                        entry_heights=entries))
         feeds = {CUT: self.horizFeed}
         shown = []
         for move in moves:

@@ -94,11 +94,13 @@ def _to_contact(surface: NearestPoints, centres: np.ndarray, axis: np.ndarray, r
 def _climb(surface, centres, index, axis, radius, escape) -> None:
     """Lift centres[index] (in place) to about the lowest height along the axis at which the ball
     clears the part: doubling steps, then bisection, so neighbours end at consistent heights."""
-    _lowest_lift(centres, index, axis, escape,
+    lowest_lift(centres, index, axis, escape,
                  lambda points: radius - surface.nearest(points)[0] <= CONTACT_TOLERANCE)
 
 
-def _lowest_lift(centres, index, axis, escape, clear, bisections: int = 6) -> None:
+def lowest_lift(centres, index, axis, escape, clear, bisections: int = 6) -> None:
+    """Lift centres[index] (in place) along `axis` to about the lowest height where `clear(points)`
+    holds: doubling steps from 0.05 mm, then bisection; at most `escape`."""
     low = np.zeros(len(index))
     high = np.full(len(index), np.nan)
     step = 0.05
@@ -221,7 +223,7 @@ def _lift_free(probe, centres, axis, e1, e2, radius, escape) -> int:
     axes, f1, f2 = (np.broadcast_to(v, shape) for v in (axis, e1, e2))
     blocked = np.flatnonzero(~_free(probe, centres, axes, f1, f2, radius))
     if len(blocked):
-        _lowest_lift(centres, blocked, axis, escape,
+        lowest_lift(centres, blocked, axis, escape,
                      lambda points: _free(probe, points, np.broadcast_to(axis, points.shape),
                                           np.broadcast_to(e1, points.shape),
                                           np.broadcast_to(e2, points.shape), radius))

@@ -30,10 +30,11 @@ from ..geometry.remesh import midpoint_split
 from ..geometry.spatial import NearestPoints, RayScene
 from ..geometry.topology import edge_table
 from . import contourparallel, fermat, heat, isolines, links, pathrefine, zigzag
-from .cutterlocation import CutterLocations, locate
+from .cutterlocation import CutterLocations, locate, lowest_lift
 from .scallop import check_scallop, flat_gap
 
 RETRACT_MARGIN = 1.0    # mm beside the cutter's widest body a retraction's traverse must clear
+RAPID_CLEARANCE = 2.0   # mm at least between the ball and the part where a rapid descent ends
 MAX_REFINED_FACES = 3_000_000
 
 
@@ -99,6 +100,9 @@ class FinishingPath:
     links: int = 0                  # steps between passes cut on the surface (zigzag, contour)
     link_heights: list = field(default_factory=list)  # per retraction: tip height along the axis
                                     # that clears the part between the two runs, mm
+    entry_heights: list = field(default_factory=list)  # per run: the lowest tip height along the
+                                    # axis over its entry where the ball is RAPID_CLEARANCE from the
+                                    # part (the rapid descent ends no lower), mm
     timings: dict = field(default_factory=dict)
 
     def runs(self, which: str = "tips") -> list[np.ndarray]:
@@ -247,13 +251,15 @@ def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSetti
     run_ids = np.repeat(np.arange(len(pieces)), [len(p) for p in pieces])
     contacts, contact_normals = project(np.vstack(pieces))
     part = part if part is not None else surface
-    locations = locate(contacts, contact_normals, axis, cutter, NearestPoints(part), RayScene(part),
+    near = NearestPoints(part)
+    locations = locate(contacts, contact_normals, axis, cutter, near, RayScene(part),
                        runs=run_ids)
     corridor = max(b.radius for b in cutter.bodies()) + RETRACT_MARGIN
     ends = locations.run_slices()
     link_heights = [links.traverse_height(part.vertices, axis, locations.tips[a.stop - 1],
                                           locations.tips[b.start], corridor)
                     for a, b in zip(ends[:-1], ends[1:])]
+    entry_heights = _entry_heights(near, locations, ends, axis, R)
     lap("cutter locations")
 
     def gap_at(points):
@@ -275,7 +281,20 @@ def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSetti
                          float(max(0.0, left.max())) if len(left) else 0.0,
                          stats["loops"], stats["chains"], stats["branches"], stats["refine_iterations"],
                          stats["widest"], stats["narrowest"], settings.pattern, settings.scallop, stats["passes"],
-                         stats["links"], link_heights, timings)
+                         stats["links"], link_heights, entry_heights, timings)
+
+
+def _entry_heights(near: NearestPoints, locations: CutterLocations, ends, axis, radius) -> list:
+    """Per run, the tip height along the axis over its first location at which the ball is
+    RAPID_CLEARANCE from the whole part: where a rapid descent may end (the plunge goes on)."""
+    if not ends:
+        return []
+    centres = np.array([locations.centres[s.start] for s in ends])
+    lo, hi = near.mesh.vertices.min(axis=0), near.mesh.vertices.max(axis=0)
+    escape = float(np.linalg.norm(hi - lo)) + 2 * radius
+    lowest_lift(centres, np.arange(len(centres)), axis, escape,
+                lambda points: near.nearest(points)[0] >= radius + RAPID_CLEARANCE)
+    return [float(h) for h in (centres - radius * axis) @ axis]
 
 
 def _fermat_run(V, F, field_, loops, offset, step, count, project, vertex_tree, settings, stats, lap, begin):

@@ -9,6 +9,8 @@
     each further run             G0 up to 2 mm above the height that clears the part along the
                                  traverse (at least SafeHeight, at most ClearanceHeight), G0
                                  across, G0 down to 2 mm above the run, G1 plunge, the run
+    every rapid descent          ends where the ball is at least 2 mm from the part (the entry
+                                 heights of core.finish.finishing), the plunge going on at feed
     leave                        G1 up to 2 mm above the last point (at least SafeHeight), then the
                                  G53 retract and the table back to A0 C0
 
@@ -43,25 +45,28 @@ class Move:
 
 
 def finishing_moves(runs, link_heights, clearance: float, safe: float, table=None,
-                    approach: float = APPROACH_MM, over_entry: bool = False) -> list[Move]:
+                    approach: float = APPROACH_MM, over_entry: bool = False, entry_heights=None) -> list[Move]:
     """The moves of an operation cutting `runs` ((n, 3) tips, program frame) in order;
     `link_heights[k]` is the tip height that clears the part between runs k and k + 1;
     `table` = (A, C) degrees when the program positions the rotary axes. `over_entry`: the tool
     comes from a retract in the machine frame (G53, above everything), so the first move goes
     straight to ClearanceHeight over the entry, X, Y and Z at once (a controller with TCP needs
-    all three); otherwise it rises to ClearanceHeight first and then crosses."""
+    all three); otherwise it rises to ClearanceHeight first and then crosses. `entry_heights[k]`,
+    where given, is the lowest a rapid descent over run k's entry may end (the ball a stated
+    margin from the part); the plunge at feed goes on from there."""
     moves = [] if over_entry else [Move(RAPID, z=float(clearance))]
     if table is not None:
         moves.append(Move(RAPID, a=round(float(table[0]), 4), c=round(float(table[1]), 4)))
     for k, run in enumerate(runs):
         x0, y0, z0 = (float(v) for v in run[0])
+        floor = float(entry_heights[k]) if entry_heights is not None else -np.inf
         if k == 0:
             first = [Move(RAPID, x=x0, y=y0, z=float(clearance))] if over_entry else [Move(RAPID, x=x0, y=y0)]
-            moves += first + [Move(RAPID, z=float(safe))]
+            moves += first + [Move(RAPID, z=min(float(clearance), max(float(safe), floor)))]
         else:
-            traverse = min(clearance, max(safe, float(link_heights[k - 1]) + approach))
+            traverse = min(clearance, max(safe, float(link_heights[k - 1]) + approach, floor))
             moves += [Move(RAPID, z=traverse), Move(RAPID, x=x0, y=y0),
-                      Move(RAPID, z=min(traverse, z0 + approach))]
+                      Move(RAPID, z=min(traverse, max(z0 + approach, floor)))]
         moves.append(Move(PLUNGE, z=z0))
         moves += [Move(CUT, x=x, y=y, z=z) for x, y, z in np.asarray(run[1:], dtype=float).tolist()]
     moves.append(Move(PLUNGE, z=max(safe, float(runs[-1][-1, 2]) + approach)))

@@ -156,7 +156,8 @@ def path_moves(path, machine: Machine = Machine()):
     turn = rotation_to_z(path.axis)
     runs = [r @ turn.T for r in path.runs("tips")]
     safe = float(runs[0][0, 2]) + APPROACH_MM
-    points, kinds = polyline(finishing_moves(runs, list(path.link_heights), safe, safe))
+    points, kinds = polyline(finishing_moves(runs, list(path.link_heights), safe, safe,
+                                             entry_heights=list(path.entry_heights) or None))
     speed = {RAPID: machine.rapid, PLUNGE: machine.plunge, CUT: machine.feed}
     return points, np.array([speed[k] for k in kinds[1:]])
 
