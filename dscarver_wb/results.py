@@ -123,9 +123,7 @@ class ResultFolder:
         os.makedirs(self.parent, exist_ok=True)
         stage = tempfile.mkdtemp(prefix=f"{STAGING_PREFIX}{os.path.basename(self.target)}-{os.getpid()}-",
                                  dir=self.parent)
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(stage, 0o777 & ~mask)    # a folder like any the user makes (mkdtemp's is private)
+        os.chmod(stage, _user_mode(0o777))    # a folder like any the user makes (mkdtemp's is private)
         try:
             yield stage
         except BaseException:
@@ -165,6 +163,13 @@ class ResultFolder:
                 os.remove(os.path.join(self.target, name))
         shutil.rmtree(stage, ignore_errors=True)
         _sync_folder(self.target)
+
+
+def _user_mode(mode: int) -> int:
+    """`mode` under the process's umask: what a plain open() or mkdir() would give."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return mode & ~mask
 
 
 def write_manifest(folder: str, files: list) -> None:
@@ -264,9 +269,11 @@ def replaced_file(path: str):
     stem, suffix = os.path.splitext(os.path.basename(path))
     handle, temporary = tempfile.mkstemp(prefix=f".{stem}-", suffix=suffix, dir=os.path.dirname(path))
     os.close(handle)
+    os.remove(temporary)    # a name only: a writer finding the file would keep a backup (FreeCAD's .FCStd1)
     try:
         yield temporary
         sync_file(temporary)
+        os.chmod(temporary, _user_mode(0o666))     # mkstemp's files are private
         os.replace(temporary, path)
     except OSError as exc:
         with contextlib.suppress(OSError):

@@ -1,6 +1,7 @@
 """The `dscarver` command as a user runs it: a real process, exit codes, no tracebacks."""
 
 import json
+import os
 import subprocess
 import sys
 
@@ -109,6 +110,13 @@ def test_accessibility_of_a_slotted_block_with_picture_json_and_document(tmp_pat
     from matplotlib.image import imread
     assert imread(str(png)).shape[:2] == (1100, 1100)
     assert document.stat().st_size > 10_000
+    # Written again in place: nothing else beside them (no temporary file, no FreeCAD backup
+    # .FCStd1), and readable as any file the user makes.
+    assert run("accessibility", part, *ACCESSIBILITY_COARSE, "--png", png, "--save", document).returncode == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["slotted.FCStd", "slotted.png", "slotted.stl"]
+    mask = os.umask(0)
+    os.umask(mask)
+    assert {p.stat().st_mode & 0o777 for p in tmp_path.iterdir()} == {0o666 & ~mask}
 
 
 @pytest.mark.slow
