@@ -11,7 +11,7 @@ A DSCarver result folder holds a manifest (MANIFEST: format, files) naming every
 wrote. Files of an earlier result that the new one does not contain go with it; files DSCarver
 did not write are never touched: a non-empty folder without a manifest is refused unless the
 user forces it, and then the new files are put in beside the others one by one (each replaced
-atomically, the manifest last).
+atomically, the manifest last), in that run and every later one into that folder.
 """
 
 from __future__ import annotations
@@ -135,9 +135,7 @@ class ResultFolder:
         afterwards."""
         write_manifest(stage, files)
         _sync_folder(stage)
-        old = manifest_files(self.target) if os.path.isdir(self.target) else None
-        foreign = os.path.isdir(self.target) and old is None and bool(os.listdir(self.target))
-        if foreign:
+        if self._foreign_files():
             self._commit_beside(stage, files)
             return
         if not os.path.exists(self.target):
@@ -150,6 +148,14 @@ class ResultFolder:
             os.rename(stage, self.target)
             shutil.rmtree(aside, ignore_errors=True)
         _sync_folder(self.parent)
+
+    def _foreign_files(self) -> list:
+        """Files in the target that no DSCarver result named: the user's own (also after a run
+        forced in beside them had left a manifest there)."""
+        if not os.path.isdir(self.target):
+            return []
+        ours = set(manifest_files(self.target) or []) | {MANIFEST}
+        return [name for name in os.listdir(self.target) if name not in ours]
 
     def _commit_beside(self, stage: str, files: list) -> None:
         """--force into a folder with files of others: each of ours replaced atomically, the

@@ -173,6 +173,12 @@ def test_forced_into_a_folder_of_other_files_they_stay_untouched(part, tmp_path)
     forced = run("carve", part, *QUICK, "--scallop", "0.3", "--out", out, "--force")
     assert forced.returncode == 0, forced.stderr
     assert (out / "notes.txt").read_text() == "mine" and (out / "blob-setups.json").exists()
+    # The folder now holds a manifest too; a later run (no --force needed) still leaves them.
+    again = run("carve", part, *QUICK, "--scallop", "0.4", "--out", out)
+    assert again.returncode == 0, again.stderr
+    assert (out / "notes.txt").read_text() == "mine"
+    sheet = json.loads((out / "blob-setups.json").read_text())
+    assert sorted(p.name for p in out.glob("*.nc")) == sorted(s["program"] for s in sheet["setups"])
 
 
 @pytest.mark.slow
