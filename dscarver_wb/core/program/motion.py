@@ -77,22 +77,15 @@ def polyline(moves: list[Move], start=None) -> tuple[np.ndarray, list[str]]:
     """(points, kinds): the tip after each move that fixes X, Y and Z, and the kind of the move
     that reached it; moves before the position is known (from `start`, default unknown) are left
     out, as are rotary-only moves."""
-    position = np.full(3, np.nan) if start is None else np.asarray(start, dtype=float).copy()
-    points, kinds = [], []
-    for move in moves:
-        for i, value in enumerate((move.x, move.y, move.z)):
-            if value is not None:
-                position[i] = value
-        if not np.isnan(position).any() and (move.x is not None or move.y is not None or move.z is not None):
-            points.append(position.copy())
-            kinds.append(move.kind)
-    return np.array(points).reshape(-1, 3), kinds
+    placed = [m for m in tracked(moves, start) if None not in (m.x, m.y, m.z)]
+    points = np.array([(m.x, m.y, m.z) for m in placed], dtype=float).reshape(-1, 3)
+    return points, [m.kind for m in placed]
 
 
-def tracked(moves: list[Move]) -> list[Move]:
-    """The moves with X, Y and Z all written from the first move that fixes all three (the ones
-    before it kept as they are)."""
-    position = [None, None, None]
+def tracked(moves: list[Move], start=None) -> list[Move]:
+    """The moves with X, Y and Z all written from the first move that fixes all three (or from
+    the start, where `start` gives the tip there); the ones before it kept as they are."""
+    position = [None, None, None] if start is None else [float(v) for v in start]
     out = []
     for move in moves:
         for i, value in enumerate((move.x, move.y, move.z)):
