@@ -239,7 +239,7 @@ def _carve_and_write(args, path: str, build) -> int:
     --max-unfinished percent of the part."""
     import FreeCAD
 
-    from .app.carve import write_outputs
+    from .app.carve import ResultNames, write_outputs
 
     stem = os.path.splitext(os.path.basename(path))[0]
     args.out = args.out or f"{stem}-carve"
@@ -254,8 +254,7 @@ def _carve_and_write(args, path: str, build) -> int:
         carved = write_outputs(carving, folder, path, listener, args.scale_to)
     finally:
         FreeCAD.closeDocument(carving.document.Name)
-    print(report.carve(carved, args.out, carved["programs"] + [f"{stem}-setups.json", f"{stem}-report.json",
-                                                                f"{stem}.FCStd"]))
+    print(report.carve(carved, args.out, ResultNames(path, carved["setups"]).files))
     print(report.unfinished(carved, args.max_unfinished))
     share = report.unfinished_share(carved)
     if 100.0 * share > args.max_unfinished:

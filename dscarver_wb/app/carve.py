@@ -227,14 +227,48 @@ def _matrix(m) -> list:
     return [[round(float(v), 12) for v in row] for row in np.asarray(m)]
 
 
-def setup_sheet(carving: Carving, stem: str, model_file: str, scale_to: float | None = None) -> dict:
+@dataclass(frozen=True)
+class ResultNames:
+    """The files of a result for the model file `model_file` with `setups` programs."""
+    model_file: str
+    setups: int
+
+    @property
+    def stem(self) -> str:
+        return os.path.splitext(os.path.basename(self.model_file))[0]
+
+    def program(self, k: int) -> str:
+        return f"{self.stem}-setup{k + 1}.nc"
+
+    @property
+    def programs(self) -> list:
+        return [self.program(k) for k in range(self.setups)]
+
+    @property
+    def sheet(self) -> str:
+        return f"{self.stem}-setups.json"
+
+    @property
+    def report(self) -> str:
+        return f"{self.stem}-report.json"
+
+    @property
+    def document(self) -> str:
+        return f"{self.stem}.FCStd"
+
+    @property
+    def files(self) -> list:
+        return self.programs + [self.sheet, self.report, self.document]
+
+
+def setup_sheet(carving: Carving, names: ResultNames, scale_to: float | None = None) -> dict:
     o = carving.options
     ops = [op for _, _, job_ops in carving.jobs for op in job_ops]
     machine = ops[0].Proxy.machine(ops[0]) if ops else o.machine_definition()
     tool = {"shape": "ballend", "diameter": float(o.cutter_diameter), "flute_length": float(o.flutes),
             "shank_diameter": float(o.shank)}
     number = int(getattr(ops[0].ToolController, "ToolNumber", 1)) if ops else 1
-    sheet = {"format": SHEET_FORMAT, "units": "mm", "model": os.path.basename(model_file),
+    sheet = {"format": SHEET_FORMAT, "units": "mm", "model": os.path.basename(names.model_file),
              "model_sha256": carving.digest, "scale_to": scale_to,
              "kinematics": machine.kinematics, "output": machine.output, "machine": machine.as_dict(),
              "tool": tool, "tools": [{"number": number, **tool}],
@@ -247,7 +281,7 @@ def setup_sheet(carving: Carving, stem: str, model_file: str, scale_to: float | 
                             "a": float(op.AAngle.Value), "c": float(op.CAngle.Value),
                             "faces": int(report["faces"]), "area_mm2": float(report["area_mm2"]),
                             "tool": int(getattr(op.ToolController, "ToolNumber", number)), "kind": "finishing"})
-        sheet["setups"].append({"name": plan.name, "program": f"{stem}-setup{k + 1}.nc",
+        sheet["setups"].append({"name": plan.name, "program": names.program(k),
                                 "fixture": {"rotation": _matrix(plan.rotation),
                                             "translation": [float(v) for v in plan.translation]},
                                 "patches": patches})
@@ -266,11 +300,11 @@ def write_outputs(carving: Carving, folder, model_file: str, listener=None, scal
     WriteError, and the previous result stays as it was."""
     if not isinstance(folder, ResultFolder):
         folder = ResultFolder(folder)
-    stem = os.path.splitext(os.path.basename(model_file))[0]
+    names = ResultNames(model_file, len(carving.jobs))
     with folder.staging() as stage:
         kept = folder_size(folder.target) if os.path.isdir(folder.target) else 0
         try:
-            report, files = _write_staged(carving, stage, stem, model_file, listener, scale_to)
+            report = _write_staged(carving, stage, names, listener, scale_to)
         except OSError as exc:
             if disk_full(exc):
                 raise full_disk_error(folder.parent, folder_size(stage), kept) from None
@@ -283,29 +317,26 @@ def write_outputs(carving: Carving, folder, model_file: str, listener=None, scal
         if listener:
             listener(f"putting the result in place ({folder.target})", 1.0)
         with progress.deferred():
-            folder.commit(stage, files)
+            folder.commit(stage, names.files)
     return report
 
 
-def _write_staged(carving: Carving, stage: str, stem: str, model_file: str, listener, scale_to) -> tuple:
+def _write_staged(carving: Carving, stage: str, names: ResultNames, listener, scale_to) -> dict:
     o = carving.options
     started = time.perf_counter()
-    programs = []
     for k, (plan, job, ops) in enumerate(carving.jobs):
         if listener:
             listener(f"post-processing {plan.name} ({o.post})", k / max(1, len(carving.jobs)))
-        name = f"{stem}-setup{k + 1}.nc"
-        path = os.path.join(stage, name)
+        path = os.path.join(stage, names.program(k))
         job.PostProcessor = o.post
         job.PostProcessorArgs = cam.POST_ARGUMENTS
         job.PostProcessorOutputFile = path
         text = cam.post_job(job, o.post, path)
         sync_file(path)
         check_program(text, path)
-        programs.append(name)
     post_time = time.perf_counter() - started
-    sheet = setup_sheet(carving, stem, model_file, scale_to)
-    write_text(os.path.join(stage, f"{stem}-setups.json"), json.dumps(sheet, indent=2))
+    sheet = setup_sheet(carving, names, scale_to)
+    write_text(os.path.join(stage, names.sheet), json.dumps(sheet, indent=2))
     patches = []
     for plan, job, ops in carving.jobs:
         for op in ops:
@@ -315,7 +346,7 @@ def _write_staged(carving: Carving, stage: str, stem: str, model_file: str, list
                             "area_mm2": r["area_mm2"], "unmachinable_area_mm2": r["unmachinable_area_mm2"],
                             "lifted_area_mm2": r["lifted_area_mm2"], "max_lift_mm": r["max_lift_mm"],
                             "gap_range_mm": r["gap_range_mm"], "timings_s": r["timings"]})
-    report = {"format": "dscarver-report/1", "model": os.path.basename(model_file),
+    report = {"format": "dscarver-report/1", "model": os.path.basename(names.model_file),
               "setups": len(carving.jobs), "patches": len(patches),
               "cutting_runs": sum(p["cutting_runs"] for p in patches),
               "path_length_mm": sum(p["path_length_mm"] for p in patches),
@@ -326,12 +357,11 @@ def _write_staged(carving: Carving, stage: str, stem: str, model_file: str, list
               "area_mm2": unfinished_base_area(carving),
               "inaccessible_regions": inaccessible_regions(carving),
               "timings_s": {**carving.timings, "post_s": post_time},
-              "programs": programs, "patch_list": patches}
-    write_text(os.path.join(stage, f"{stem}-report.json"), json.dumps(report, indent=2))
-    document = f"{stem}.FCStd"
-    carving.document.saveAs(os.path.join(stage, document))
-    check_document(os.path.join(stage, document), [op for _, _, ops in carving.jobs for op in ops])
-    return report, programs + [f"{stem}-setups.json", f"{stem}-report.json", document]
+              "programs": names.programs, "patch_list": patches}
+    write_text(os.path.join(stage, names.report), json.dumps(report, indent=2))
+    carving.document.saveAs(os.path.join(stage, names.document))
+    check_document(os.path.join(stage, names.document), [op for _, _, ops in carving.jobs for op in ops])
+    return report
 
 
 def unfinished_base_area(carving: Carving) -> float:
