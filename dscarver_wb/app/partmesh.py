@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 
 from ..core.errors import InputError
-from ..core.geometry.mesh import TriMesh
+from ..core.geometry.mesh import TriMesh, face_to_missing_vertex
 
 # Chord tolerance of the tessellation of Part shapes, mm: well below a 0.02 mm scallop target's
 # influence on planning, and coarse enough to keep meshes of 60 mm parts near 10^5 faces.
@@ -75,8 +77,8 @@ def check_arrays(mesh: TriMesh) -> None:
                          f"({', '.join(f'{x:g}' for x in V[k])})" + (f"; {len(bad)} such vertices" if len(bad) > 1
                                                                      else ""), mesh.name,
                          "fix or remove it in a mesh editor; dscarver inspect lists them all")
-    if len(F) and (F.min() < 0 or F.max() >= len(V)):
-        k = int(np.flatnonzero((F < 0).any(axis=1) | (F >= len(V)).any(axis=1))[0])
+    k = face_to_missing_vertex(F, len(V))
+    if k is not None:
         raise InputError(f"face {k + 1} refers to a vertex that does not exist ({', '.join(map(str, F[k] + 1))} "
                          f"of {len(V)} vertices)", mesh.name, "the file is damaged: export the mesh again")
 
@@ -84,8 +86,6 @@ def check_arrays(mesh: TriMesh) -> None:
 def load_part(path: str, object_name: str | None = None) -> TriMesh:
     """The part of a mesh file (core.geometry.meshio), or of object `object_name` (name or label)
     of a FreeCAD document (.FCStd, opened and closed again)."""
-    import os
-
     if path.lower().endswith(".fcstd"):
         return _from_document(path, object_name)
     if object_name:
@@ -99,7 +99,6 @@ def load_part(path: str, object_name: str | None = None) -> TriMesh:
 
 
 def _from_document(path: str, object_name: str | None) -> TriMesh:
-    import os
     import zipfile
 
     if not os.path.isfile(path):

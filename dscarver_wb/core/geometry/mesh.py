@@ -48,6 +48,13 @@ class TriMesh:
                        self.faces if faces is None else faces, self.name, notes)
 
 
+def face_to_missing_vertex(F: np.ndarray, vertex_count: int) -> int | None:
+    """The first face (0-based) naming a vertex index outside 0 .. vertex_count - 1; None: none."""
+    if len(F) == 0 or (F.min() >= 0 and F.max() < vertex_count):
+        return None
+    return int(np.flatnonzero((F < 0).any(axis=1) | (F >= vertex_count).any(axis=1))[0])
+
+
 def face_corners(V: np.ndarray, F: np.ndarray):
     """The three corner positions of every face, as three (m, 3) arrays."""
     return V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]

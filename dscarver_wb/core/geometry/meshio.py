@@ -16,7 +16,7 @@ import struct
 import numpy as np
 
 from ..errors import InputError
-from .mesh import TriMesh, face_normals
+from .mesh import TriMesh, face_normals, face_to_missing_vertex
 
 FORMATS = ("stl", "obj", "off", "ply")
 
@@ -56,8 +56,8 @@ def read_mesh(path, name: str | None = None) -> TriMesh:
             raise _unreadable(path, f"the file holds no {ext.upper()} faces: its content is {other.upper()}",
                               f"rename it to .{other}")
         raise _unreadable(path, "the file holds no faces", "export the surface as triangles, not points")
-    if F.min() < 0 or F.max() >= len(V):
-        bad = int(np.flatnonzero((F < 0).any(1) | (F >= len(V)).any(1))[0])
+    bad = face_to_missing_vertex(F, len(V))
+    if bad is not None:
         raise _unreadable(path, f"face {bad} refers to a vertex that does not exist "
                                 f"(indices {F[bad].tolist()}, {len(V)} vertices)")
     return TriMesh(V, F, name or os.path.splitext(os.path.basename(path))[0], tuple(notes))
