@@ -330,16 +330,16 @@ class ObjectFermatFinish(PathOp.ObjectOp):
         moves = tracked(finishing_moves(runs, heights, clearance, safe, table, over_entry=retract,
                                         entry_heights=entries))
         feeds = {CUT: self.horizFeed}
-        shown = []
+        placed = np.array([(m.x, m.y, m.z) for m in moves if None not in (m.x, m.y, m.z)], dtype=float).reshape(-1, 3)
+        shown = machine.tool_to_program(placed, plan.a, plan.c) if plan.rotary else placed   # all at once: the hot loop
+        written = iter(shown.tolist())
         for move in moves:
             if move.a is not None:
                 add(Path.Command(f"(tilt the table: A {plan.a:.3f} C {plan.c:.3f})"))
             words = move.words()
-            if move.x is not None and move.y is not None and move.z is not None:
-                point = np.array([[move.x, move.y, move.z]])
-                x, y, z = machine.tool_to_program(point, plan.a, plan.c)[0] if plan.rotary else point[0]
-                words.update(X=float(x), Y=float(y), Z=float(z))
-                shown.append((x, y, z))
+            if None not in (move.x, move.y, move.z):
+                x, y, z = next(written)
+                words.update(X=x, Y=y, Z=z)
             if move.kind != RAPID:
                 words["F"] = feeds.get(move.kind, self.vertFeed)
             add(Path.Command("G0" if move.kind == RAPID else "G1", words))
@@ -350,7 +350,7 @@ class ObjectFermatFinish(PathOp.ObjectOp):
             # ObjectOp appends to every operation) is a plain descent above the upright part.
             add(Path.Command("(the table back to A0 C0)"))
             add(Path.Command("G0", {"A": 0.0, "C": 0.0}))
-        if shown:
+        if len(shown):
             (machine.check_travel if plan.rotary else machine.check_span)(np.array(shown), plan.a, plan.c, obj.Label)
 
     def _store(self, obj, result, plan: FinishPlan):
