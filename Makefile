@@ -70,7 +70,11 @@ demo: setup
 	$(VENV)/bin/dscarver carve $(DEMO_OUT)/blob.stl --scallop 0.02 --post linuxcnc --out $(DEMO_OUT)/carve
 	$(VENV)/bin/dscarver measure $(DEMO_OUT)/carve/blob-setups.json $(DEMO_OUT)/blob.stl
 	$(VENV)/bin/dscarver compare $(DEMO_OUT)/blob.stl --scallop 0.02 --png $(DEMO_OUT)/compare
-	@echo "demo: programs, setup sheet, report and document in $(DEMO_OUT)/carve; patterns compared in $(DEMO_OUT)/compare"
+	@echo "demo: finishing passes alone on a whole block: verify refuses them (exit 5)"
+	-$(VENV)/bin/dscarver verify $(DEMO_OUT)/carve/blob-setups.json $(DEMO_OUT)/blob.stl --stock box:3
+	$(VENV)/bin/dscarver verify $(DEMO_OUT)/carve/blob-setups.json $(DEMO_OUT)/blob.stl --stock offset:0.3 \
+	    --png $(DEMO_OUT)/verify
+	@echo "demo: programs, setup sheet, report and document in $(DEMO_OUT)/carve; patterns compared in $(DEMO_OUT)/compare; verified on the stock in $(DEMO_OUT)/verify"
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

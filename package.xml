@@ -20,6 +20,7 @@
   <depend type="python">embreex</depend>
   <depend type="python">libigl</depend>
   <depend type="python">PyMaxflow</depend>
+  <depend type="python">numba</depend>
   <content>
     <workbench>
       <name>DSCarver</name>

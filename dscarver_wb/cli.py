@@ -21,10 +21,14 @@
                         [--zigzag-stepover scallop|constant|both] [--png DIR] [--json]
     dscarver measure SHEET.json MESH [--scale-to MM] [--rapid 3000] [--acceleration 200]
                         [--junction-deviation 0.01] [--sample-spacing 0.1] [--json]
+    dscarver verify SHEET.json MESH [--scale-to MM] [--stock box:3|cylinder:3|offset:0.3|FILE]
+                        [--stickout MM --holder-diameter MM --holder-length MM] [--dexel-spacing MM]
+                        [--sample-spacing MM] [--gouge-tolerance 0.005] [--png DIR] [--json]
 
 Exit status: 0 done; 1 the mesh fails validation; 2 the input or an option cannot be used;
 3 (carve, finish) the programs leave more than --max-unfinished percent of the part with no path;
-4 the results could not be written (a full disk): the previous result is unchanged; 130 / 143
+4 the results could not be written (a full disk): the previous result is unchanged; 5 (verify) a
+gouge, a shank or holder in material, or a rapid move through material; 130 / 143
 interrupted by SIGINT (Ctrl-C) / SIGTERM: nothing was written. Errors are one line on stderr,
 never a traceback.
 
@@ -59,13 +63,16 @@ from .core.program.settings import ProgramSettings
 from .core.samples import models as sample_models
 from .core.setups.decomposition import DecompositionSettings
 from .core.verify.planner import Machine
+from .core.verify.simulation import VerifySettings
+from .core.verify.stock import DEFAULT_MARGIN
 from .environment import resource
 from .results import ResultFolder, WriteError, check_file_target, replaced_file
 
-EXIT_INVALID_MESH, EXIT_UNUSABLE, EXIT_UNFINISHED, EXIT_NOT_WRITTEN = 1, 2, 3, 4
+EXIT_INVALID_MESH, EXIT_UNUSABLE, EXIT_UNFINISHED, EXIT_NOT_WRITTEN, EXIT_NOT_PROVEN = 1, 2, 3, 4, 5
 # The defaults every option below shows and uses.
 CUTTER, ACCESS, SETUPS, FINISH, PROGRAM, MACHINE = (Cutter(), AccessibilitySettings(), DecompositionSettings(),
                                                     FinishSettings(), ProgramSettings(), Machine())
+VERIFY = VerifySettings()
 
 
 def cmd_inspect(args) -> int:
@@ -357,9 +364,9 @@ def _part_of_sheet(args, sheet: dict):
                      args.mesh, "give the mesh (and --scale-to) that carve or finish was given")
 
 
-def cmd_measure(args) -> int:
+def _sheet_and_programs(args):
+    """The setup sheet `args.sheet` and its programs read back (file name -> Program)."""
     from .core.verify import gcode
-    from .core.verify.measurement import check_carve
 
     try:
         with open(args.sheet) as handle:
@@ -377,15 +384,54 @@ def cmd_measure(args) -> int:
                 programs[setup["program"]] = gcode.parse(handle.read())
         except OSError as exc:
             raise InputError(f"cannot read the program: {exc}", path, "keep the programs beside their sheet")
+    return sheet, programs
+
+
+def _planner(args) -> Machine:
+    return Machine(feed=args.feed, rapid=args.rapid, acceleration=args.acceleration,
+                   junction_deviation=args.junction_deviation)
+
+
+def cmd_measure(args) -> int:
+    from .core.verify.measurement import check_carve
+
+    sheet, programs = _sheet_and_programs(args)
     part = _part_of_sheet(args, sheet)
-    machine = Machine(feed=args.feed, rapid=args.rapid, acceleration=args.acceleration,
-                      junction_deviation=args.junction_deviation)
-    summary = check_carve(sheet, programs, part, machine, args.sample_spacing).summary()
+    summary = check_carve(sheet, programs, part, _planner(args), args.sample_spacing).summary()
     if args.json:
         print(json.dumps(summary, indent=2))
         return 0
     print(report.measurement(sheet["model"], summary))
     return 0
+
+
+def cmd_verify(args) -> int:
+    from .core.verify.simulation import VerifySettings, sheet_tools, verify
+    from .core.verify.stock import parse_stock
+
+    sheet, programs = _sheet_and_programs(args)
+    part = _part_of_sheet(args, sheet)
+    stock = parse_stock(args.stock, part, lambda path: load_part(path, None))
+    settings = VerifySettings(spacing=args.dexel_spacing, sample_spacing=args.sample_spacing,
+                              gouge_tolerance=args.gouge_tolerance, collision_tolerance=args.collision_tolerance)
+    holder = {"stickout": args.stickout, "holder_diameter": args.holder_diameter, "holder_length": args.holder_length}
+    with progress.reporting(_progress_printer()):
+        result = verify(sheet, programs, part, stock, settings, _planner(args), sheet_tools(sheet, holder),
+                        progress.report)
+    summary = result.summary()
+    if args.png:
+        from . import pictures
+
+        os.makedirs(args.png, exist_ok=True)
+        for written in pictures.verification_figures(result, os.path.join(args.png, _stem(args.sheet))):
+            print(f"wrote {written}", file=sys.stderr)
+    print(json.dumps(summary, indent=2) if args.json else report.verification(sheet["model"], summary))
+    return 0 if summary["ok"] else EXIT_NOT_PROVEN
+
+
+def _stem(sheet_path: str) -> str:
+    name = os.path.basename(sheet_path)
+    return name[:-len("-setups.json")] if name.endswith("-setups.json") else os.path.splitext(name)[0]
 
 
 class Parser(argparse.ArgumentParser):
@@ -431,6 +477,18 @@ def add_machine_arguments(command) -> None:
                          help=f"per-axis acceleration (default {MACHINE.acceleration:g})")
     command.add_argument("--junction-deviation", type=LENGTH, default=MACHINE.junction_deviation, metavar="MM",
                          help=f"grbl-style cornering tolerance (default {MACHINE.junction_deviation:g})")
+
+
+def add_sheet_arguments(command) -> None:
+    """A carve's setup sheet, its part, and the machine the time estimate plans for."""
+    command.add_argument("sheet", help="the <stem>-setups.json that dscarver carve or finish wrote "
+                         "(its programs beside it)")
+    command.add_argument("mesh", help="the part (or surface), as given to carve")
+    command.add_argument("--object", help="the part's name or label inside a .FCStd document")
+    command.add_argument("--scale-to", type=LENGTH, metavar="MM", help="as given to carve")
+    command.add_argument("--feed", type=RATE, default=PROGRAM.feed, metavar="MM/MIN",
+                         help=f"feed where a program sets none (default {PROGRAM.feed:g})")
+    add_machine_arguments(command)
 
 
 def add_finishing_arguments(command) -> None:
@@ -547,18 +605,32 @@ def parser() -> argparse.ArgumentParser:
     compare.set_defaults(run=cmd_compare)
     measure = sub.add_parser("measure", help="read a carve's programs back and measure them against the "
                              "part: runs, sharp turns, time, simulated scallop, gouge")
-    measure.add_argument("sheet", help="the <stem>-setups.json that dscarver carve or finish wrote "
-                         "(its programs beside it)")
-    measure.add_argument("mesh", help="the part (or surface), as given to carve")
-    measure.add_argument("--object", help="the part's name or label inside a .FCStd document")
-    measure.add_argument("--scale-to", type=LENGTH, metavar="MM", help="as given to carve")
-    measure.add_argument("--feed", type=RATE, default=PROGRAM.feed, metavar="MM/MIN",
-                         help=f"feed where a program sets none (default {PROGRAM.feed:g})")
-    add_machine_arguments(measure)
+    add_sheet_arguments(measure)
     measure.add_argument("--sample-spacing", type=LENGTH, default=0.1, metavar="MM",
                          help="one residual sample per MM x MM of surface (default 0.1)")
     measure.add_argument("--json", action="store_true", help="print the summary as JSON")
     measure.set_defaults(run=cmd_measure)
+    check = sub.add_parser("verify", help="simulate a carve's programs on the stock, setup after setup: "
+                           "remaining material, gouges, shank and holder collisions, rapids through material")
+    add_sheet_arguments(check)
+    check.add_argument("--stock", default=f"box:{DEFAULT_MARGIN:g}", metavar="KIND",
+                       help="box:MARGIN (default box:3), cylinder:MARGIN (along Z), offset:MM (the part grown "
+                            "by MM, as roughing leaves it) or a closed mesh file in the part's coordinates")
+    check.add_argument("--stickout", type=GAP, default=None, metavar="MM",
+                       help="tool length out of the holder (default: the sheet's)")
+    check.add_argument("--holder-diameter", type=GAP, default=None, metavar="MM", help="default: the sheet's")
+    check.add_argument("--holder-length", type=GAP, default=None, metavar="MM", help="default: the sheet's")
+    check.add_argument("--dexel-spacing", type=LENGTH, default=None, metavar="MM",
+                       help="stock model resolution (default: an eighth of the smallest cutter radius)")
+    check.add_argument("--sample-spacing", type=LENGTH, default=None, metavar="MM",
+                       help="one blade on the part per MM x MM (default: a sixth of the flat pass gap)")
+    check.add_argument("--gouge-tolerance", type=GAP, default=VERIFY.gouge_tolerance, metavar="MM",
+                       help=f"deeper is a gouge (default {VERIFY.gouge_tolerance:g})")
+    check.add_argument("--collision-tolerance", type=GAP, default=VERIFY.collision_tolerance, metavar="MM",
+                       help=f"deeper is a collision or a rapid through material (default {VERIFY.collision_tolerance:g})")
+    check.add_argument("--png", metavar="DIR", help="remaining material on the part, the stock after each setup")
+    check.add_argument("--json", action="store_true", help="print the summary as JSON")
+    check.set_defaults(run=cmd_verify)
     return top
 
 

@@ -249,3 +249,64 @@ def histogram_figure(comparison, path: str, dpi: int = 100) -> str:
     figure.savefig(path, dpi=dpi)
     plt.close(figure)
     return path
+
+
+VIEWS = [("+Z", (0.0, 0.0, 1.0)), ("-Z", (0.0, 0.0, -1.0)), ("+X", (1.0, 0.0, 0.0)),
+         ("-X", (-1.0, 0.0, 0.0)), ("+Y", (0.0, 1.0, 0.0)), ("-Y", (0.0, -1.0, 0.0))]
+
+
+def remaining_figure(result, path: str, dpi: int = 100) -> str:
+    """`dscarver verify`: the remaining material on the part (the blades facing each of six
+    views, 0 to 2 x target; gouges are listed in the report)."""
+    from .core.finish.scallop import Residual
+
+    remaining, normals, target = result.remaining, result.sample_normals, result.target
+    figure, axes = plt.subplots(2, 3, figsize=(13, 9))
+    shown = None
+    for ax, (name, view) in zip(axes.ravel(), VIEWS):
+        facing = normals @ np.asarray(view) > 0.2
+        if facing.any():
+            shown = draw_residual(ax, Residual(remaining.heights[facing], remaining.points[facing], target),
+                                  np.asarray(view), target, 400)
+        ax.set_title(f"seen from {name}", fontsize=9)
+        ax.axis("off")
+    if shown is not None:
+        bar = figure.colorbar(shown, ax=axes.ravel().tolist(), shrink=0.6, orientation="horizontal", pad=0.04)
+        bar.set_label(f"remaining material, mm (target {target:g} mm; beyond 2 x the top colour)")
+    s = result.summary()["remaining"]
+    figure.suptitle(f"remaining material on the part after every program: {100 * s['within_target']:.1f}% within "
+                    f"the target, max {s['max_mm']:.3f} mm", fontsize=11)
+    save_compact(figure, path, dpi)
+    return path
+
+
+def _hillshade(height: np.ndarray, spacing: float) -> np.ndarray:
+    filled = np.where(np.isfinite(height), height, np.nanmin(height) if np.isfinite(height).any() else 0.0)
+    gy, gx = np.gradient(filled, spacing)
+    shade = (1.0 - 0.6 * gx + 0.6 * gy) / np.sqrt(1.0 + gx * gx + gy * gy)
+    return np.where(np.isfinite(height), np.clip(0.25 + 0.6 * shade, 0.0, 1.0), np.nan)
+
+
+def stock_figure(result, path: str, dpi: int = 90) -> str:
+    """`dscarver verify`: the simulated stock after each setup, seen from +Z, -Z, +X, -X, +Y,
+    -Y (each line's first or last material, hill-shaded)."""
+    rows = len(result.stocks)
+    figure, axes = plt.subplots(rows, 6, figsize=(16, 2.9 * rows + 0.6), squeeze=False)
+    for r, (program, stock) in enumerate(zip(result.programs, result.stocks)):
+        for c, (name, view) in enumerate(VIEWS):
+            axis = int(np.argmax(np.abs(view)))
+            low, high = stock.grids[axis].extremes()
+            image = high if view[axis] > 0 else -low
+            shaded = _hillshade(image, stock.spacing)
+            ax = axes[r, c]
+            ax.imshow(shaded.T, origin="lower", cmap="gray", vmin=0.0, vmax=1.0, interpolation="nearest")
+            ax.set_title(f"after {program.setup}, from {name}", fontsize=8)
+            ax.axis("off")
+    figure.suptitle(f"simulated stock ({result.stock_shape.describe()}), dexels {result.spacing:.3f} mm", fontsize=11)
+    save_compact(figure, path, dpi)
+    return path
+
+
+def verification_figures(result, stem: str) -> list:
+    """<stem>-remaining.png and <stem>-stock.png."""
+    return [remaining_figure(result, stem + "-remaining.png"), stock_figure(result, stem + "-stock.png")]

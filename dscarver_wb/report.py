@@ -156,6 +156,38 @@ def measurement(model: str, summary: dict) -> str:
     return "\n".join(lines)
 
 
+def verification(model: str, summary: dict) -> str:
+    """`dscarver verify`: the stock, each program's findings, the part's remaining material and
+    gouges, and the verdict (core.verify.simulation.Verification.summary)."""
+    res, rem, gouge = summary["resolution"], summary["remaining"], summary["gouge"]
+    lines = [f"{model}: {plural(len(summary['programs']), 'program')} on a {summary['stock']['describe']} "
+             f"({summary['stock']['volume_mm3'] / 1000:.1f} cm^3); dexels {res['dexel_spacing_mm']:.3f} mm, "
+             f"{res['blades']} blades {res['blade_spacing_mm']:.3f} mm apart, {res['memory_mb']:.0f} MB",
+             f"  {'program':22s} {'time min':>8s} {'removed cm3':>11s} {'rapids in':>9s} {'shank in':>8s} "
+             f"{'holder in':>9s} {'full width':>10s} {'axial mm':>8s}"]
+    for row in summary["programs"]:
+        lines.append(f"  {row['program']:22s} {row['time_s'] / 60:8.1f} {row['removed_mm3'] / 1000:11.2f} "
+                     f"{row['rapids_through_material']['moves']:9d} {row['shank_in_material']['moves']:8d} "
+                     f"{row['holder_in_material']['moves']:9d} {row['full_width_moves']:10d} "
+                     f"{row['max_axial_depth_mm']:8.2f}")
+    tools = ", ".join(f"T{k} {v / 60:.1f} min" for k, v in summary["time_by_tool_s"].items())
+    lines.append(f"  machining {summary['time_s'] / 60:.1f} min ({tools})")
+    lines.append(f"  remaining on the part: {100 * rem['within_target']:.1f}% within the target "
+                 f"({summary['target_mm']:g} mm), {100 * rem['within_1.1_target']:.1f}% within 1.1 x, "
+                 f"{100 * rem['above_0.1_mm']:.1f}% above 0.1 mm; max {rem['max_mm']:.3f} mm, "
+                 f"p99 {rem['p99_mm']:.3f} mm; {rem['excess_volume_mm3'] / 1000:.2f} cm^3 of stock left above the part")
+    if rem["part_outside_stock"] > 0:
+        lines.append(f"  {100 * rem['part_outside_stock']:.1f}% of the part lies outside the stock")
+    lines.append(f"  gouge: max {gouge['max_mm']:.4f} mm (tolerance {gouge['tolerance_mm']:g} mm)"
+                 + "".join(f"\n    {p['depth_mm']:.3f} mm at ({p['at'][0]:.2f}, {p['at'][1]:.2f}, {p['at'][2]:.2f}), "
+                           f"{p['area_mm2']:.2f} mm^2, {p['program']} line {p['line']}" for p in gouge["places"]))
+    if summary["ok"]:
+        lines.append("  verified: no gouge, no shank or holder in material, no rapid through material")
+    else:
+        lines.append("  NOT verified:" + "".join(f"\n    {f}" for f in summary["failures"]))
+    return "\n".join(lines)
+
+
 # --- comparison of patterns (the paper's Table 2)
 
 # (key in a Measurement row, short title, long title, format of the value)

@@ -16,7 +16,7 @@ from PySide import QtCore, QtGui
 OUT = os.environ["DSCARVER_GUI_PROBE_OUT"]
 PICTURES = os.environ["DSCARVER_GUI_PROBE_DIR"]
 COMMANDS = ["DSCarver_Inspect", "DSCarver_Accessibility", "DSCarver_Setups", "DSCarver_FermatFinish",
-            "DSCarver_Carve", "DSCarver_Compare"]
+            "DSCarver_Carve", "DSCarver_Compare", "DSCarver_Verify"]
 result = {}
 context = {}
 
@@ -455,7 +455,25 @@ def step_carve(out):
         out["states"] = [list(op.State) for _, _, ops in carving.jobs for op in ops]
         out["setups"] = carving.setups.SetupCount
         out["op_machines"] = sorted({json.loads(op.Machine)["name"] for _, _, ops in carving.jobs for op in ops})
+        context["carving"] = carving
     out["added_objects"] = len(document.Objects) - before
+
+
+def step_verify(out):
+    """Verify on a Job of the carve: the report in the report view, the part coloured."""
+    carving = context["carving"]
+    job = carving.jobs[0][1]
+    select(job)
+    out["active"] = active("DSCarver_Verify")
+    FreeCADGui.runCommand("DSCarver_Verify")
+    pump(0.3)
+    out["report"] = report_text()
+    feature = carving.document.getObject("RemainingMaterial")
+    out["feature"] = feature is not None
+    if feature is not None:
+        out["segments"] = feature.Mesh.countSegments()
+        out["classes"] = feature.Classes
+        out["png"] = screenshot("verify-remaining.png", show=[feature])
 
 
 def step_compare(out):
@@ -546,7 +564,8 @@ def distinct_colours(path):
 
 
 STEPS = [step_workbench, step_inspect, step_accessibility, step_setups, step_finish_setups, step_op_panel,
-         step_surface_finish, step_faces_finish, step_simulator, step_post, step_error_state, step_carve, step_compare,
+         step_surface_finish, step_faces_finish, step_simulator, step_post, step_error_state, step_carve, step_verify,
+         step_compare,
          step_cli_document, step_legacy_document]
 
 

@@ -309,3 +309,25 @@ def test_compare_prints_table_2_and_writes_the_scallop_maps(tmp_path):
     assert lines[1].split()[:3] == ["blob", "patch", "1"] and "within 1.1" not in lines[1]
     bad = run("compare", part, "--cells", 400, "--directions", 250, "--orientations", 150, "--patch", 99)
     assert bad.returncode == 2 and "there is no patch 99" in bad.stderr and "Traceback" not in bad.stderr
+
+
+@pytest.mark.slow
+def test_verify_proves_the_carve_on_roughed_stock_and_refuses_it_on_a_whole_block(tmp_path):
+    model, sheet, _ = carved_tee(tmp_path)
+    sheet_path = tmp_path / "out" / "tee-setups.json"
+    roughed = run("verify", sheet_path, model, "--stock", "offset:0.3", "--json", "--png", tmp_path / "png")
+    assert roughed.returncode == 0, roughed.stdout[-2000:] + roughed.stderr
+    summary = json.loads(roughed.stdout)
+    assert summary["ok"] and summary["gouge"]["max_mm"] < 5e-3
+    assert [p["program"] for p in summary["programs"]] == [s["program"] for s in sheet["setups"]]
+    # Where the stock was already at the part, verify and measure agree on the residual.
+    measured = json.loads(run("measure", sheet_path, model, "--json").stdout)
+    assert abs(summary["remaining"]["within_1.1_target"] - measured["within_1.1_target"]) < 0.01
+    assert summary["time_s"] == pytest.approx(measured["time_s"], rel=1e-9)
+    for name in ("tee-remaining.png", "tee-stock.png"):
+        assert (tmp_path / "png" / name).stat().st_size > 10_000
+    # Finishing passes straight into the default block: refused, with what and where.
+    block = run("verify", sheet_path, model)
+    assert block.returncode == 5, block.stderr
+    assert "NOT verified" in block.stdout and "shank in material" in block.stdout and "line " in block.stdout
+    assert "Traceback" not in block.stderr

@@ -108,9 +108,11 @@ class TestWorkbenchEnvironment(unittest.TestCase):
         import embreex.rtcore_scene  # noqa: F401
         import igl  # noqa: F401
         import matplotlib  # noqa: F401
+        import numba
         import openmesh  # noqa: F401
         import scipy
 
+        self.assertEqual(numba.__version__, "0.58.1")     # the stock simulation's kernels
         self.assertEqual(scipy.__version__, "1.10.1")
         self.assertEqual(np.__version__, "1.24.2")
 

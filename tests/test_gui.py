@@ -16,11 +16,11 @@ pytestmark = pytest.mark.slow   # a quick loop leaves it out: pytest -m "not slo
 
 PROBE = Path(__file__).with_name("gui_probe.py")
 COMMANDS = ["DSCarver_Inspect", "DSCarver_Accessibility", "DSCarver_Setups", "DSCarver_FermatFinish",
-            "DSCarver_Carve", "DSCarver_Compare"]
+            "DSCarver_Carve", "DSCarver_Compare", "DSCarver_Verify"]
 # The screenshots the README shows, refreshed with DSCARVER_SCREENSHOT_DIR=docs/gui.
 SCREENSHOTS = ["workbench-loaded.png", "accessibility-view.png", "setups-view.png", "setups-by-setup.png",
                "finish-path-in-job.png", "finish-scallop-view.png", "finish-relief-scallop.png",
-               "simulator-relief.png", "compare-panel.png"]
+               "simulator-relief.png", "compare-panel.png", "verify-remaining.png"]
 
 
 @pytest.fixture(scope="module")
@@ -76,7 +76,8 @@ def test_workbench_commands_are_greyed_out_until_their_selection(gui):
         assert out["icons"][name].endswith(".svg") and os.path.isfile(out["icons"][name])
     # A part selected: what works on a part, nothing that needs an analysis or setups.
     assert out["with_part"] == {"DSCarver_Inspect": True, "DSCarver_Accessibility": True, "DSCarver_Setups": False,
-                                "DSCarver_FermatFinish": False, "DSCarver_Carve": True, "DSCarver_Compare": False}
+                                "DSCarver_FermatFinish": False, "DSCarver_Carve": True, "DSCarver_Compare": False,
+                                "DSCarver_Verify": False}
 
 
 def test_inspect_prints_the_report(gui):
@@ -192,6 +193,16 @@ def test_carve_panel_builds_the_whole_chain(gui):
     # The machine is chosen in the panel: the generic one of the kinematics first, then the shipped ones.
     assert out["machines"][0].startswith("(generic") and "linuxcnc-xyzac-trt" in out["machines"]
     assert out["op_machines"] == ["generic 3-axis, pivot at the work origin"]
+
+
+def test_verify_on_a_job_reports_and_colours_the_part(gui):
+    out = step(gui, "verify")
+    assert out["active"] and out["feature"]
+    # Finishing passes on the Job's whole block: refused, with the shank in the stock.
+    assert "remaining on the part" in out["report"] and "NOT verified" in out["report"]
+    assert "shank in material" in out["report"]
+    assert out["segments"] >= 1 and "within the target" in out["classes"]
+    assert distinct_colours(out["png"]) > 20
 
 
 def test_compare_panel_shows_table_2_and_figure_16(gui):

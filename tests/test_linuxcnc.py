@@ -207,3 +207,42 @@ def test_a_move_outside_the_machines_travel_stops_the_carve_before_any_file_is_w
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 2 and "Traceback" not in done.stderr
     assert "outside the travel -10 .. 10 mm" in done.stderr and not out.exists()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("machine", ["linuxcnc-xyzac-trt", "linuxcnc-xyzac-trt-machine"])
+def test_verify_moves_the_tool_where_linuxcncs_interpreter_does_and_proves_the_programs(carved, machine):
+    """`dscarver verify` follows the program as the controller reads it, G53 retracts included:
+    its X Y Z A C after every move are rs274's canonical positions; on the part grown by 0.3 mm
+    (finishing on roughed stock) it proves the set."""
+    from dscarver_wb.core.program.machine import parse_machine
+    from dscarver_wb.core.verify import gcode
+    from dscarver_wb.core.verify.simulation import resolved_path
+
+    folder, part, results = carved
+    sheet = json.loads((results[machine] / "blob-setups.json").read_text())
+    definition = parse_machine(sheet["machine"])
+    for setup in sheet["setups"]:
+        program = gcode.parse((results[machine] / setup["program"]).read_text())
+        _, moves = canonical_moves(results[machine] / setup["program"], folder)
+        path = resolved_path(program, definition)
+        known = np.isfinite(path).all(axis=1)
+        # Before the first move that names X, Y and Z the program does not say where the tool is
+        # (rs274 starts from zero); from there on every position is known and is the
+        # interpreter's (which repeats a position for a G0 without words: dropped on both sides).
+        first = int(np.argmax(known))
+        assert known[first:].all() and first < 5
+
+        def distinct(points):
+            keep = np.concatenate([[True], np.abs(np.diff(points, axis=0)).max(axis=1) > 1e-9])
+            return points[keep]
+
+        ours, theirs = distinct(path[first:]), distinct(moves[:, [0, 1, 2, 3, 5]])
+        start = int(np.flatnonzero(np.abs(theirs - ours[0]).max(axis=1) < 1e-9)[0])
+        assert start < 5 and len(theirs) - start == len(ours)
+        assert np.allclose(theirs[start:], ours, atol=1e-9)
+    done = subprocess.run(DSCARVER + ["verify", str(results[machine] / "blob-setups.json"), str(part), "--stock",
+                                      "offset:0.3", "--json"], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr
+    summary = json.loads(done.stdout)
+    assert summary["ok"] and summary["gouge"]["max_mm"] < 0.005

@@ -267,6 +267,10 @@ def setup_sheet(carving: Carving, names: ResultNames, scale_to: float | None = N
     machine = ops[0].Proxy.machine(ops[0]) if ops else o.machine_definition()
     tool = {"shape": "ballend", "diameter": float(o.cutter_diameter), "flute_length": float(o.flutes),
             "shank_diameter": float(o.shank)}
+    holder = {key: float(o.accessibility.get(prop) or 0.0) for key, prop in
+              (("stickout", "Stickout"), ("holder_diameter", "HolderDiameter"), ("holder_length", "HolderLength"))}
+    if holder["holder_diameter"] > 0 and holder["stickout"] > 0:
+        tool.update(holder)     # what `dscarver verify` holds against the stock
     number = int(getattr(ops[0].ToolController, "ToolNumber", 1)) if ops else 1
     sheet = {"format": SHEET_FORMAT, "units": "mm", "model": os.path.basename(names.model_file),
              "model_sha256": carving.digest, "scale_to": scale_to,

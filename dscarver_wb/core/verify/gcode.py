@@ -1,7 +1,9 @@
 """Reading back the programs FreeCAD's posts write: moves with their modal state.
 
 Enough of RS274 for what DSCarver emits and checks: G0/G1 (modal), absolute X Y Z A B C and F,
-comments in parentheses or after ';', line numbers, G17/G21/G54/G90-style words, M and T words.
+comments in parentheses or after ';', line numbers, G17/G21/G54/G90-style words, M and T words
+(the tool loaded by M6 is kept per move), G53 moves in machine coordinates (their values kept
+apart: the program's frame does not say where they are).
 Anything else (arcs, relative moves, inches) is refused: a program we cannot read back we cannot
 check.
 """
@@ -30,6 +32,8 @@ class Program:
     end: np.ndarray         # (k, 6) X Y Z A B C after each move (NaN: never set yet)
     feed: np.ndarray        # (k,) mm/min in force during each move
     line: np.ndarray        # (k,) source line number (1-based)
+    tool: np.ndarray | None = None            # (k,) tool number loaded (M6) during each move, 0: none
+    machine_target: np.ndarray | None = None  # (k, 3) the X Y Z a G53 move names (NaN elsewhere)
 
     @property
     def count(self) -> int:
@@ -66,7 +70,8 @@ def parse(text: str) -> Program:
     else."""
     position = np.full(6, np.nan)
     motion_mode, feed = None, np.nan
-    motion, ends, feeds, lines = [], [], [], []
+    selected = loaded = 0
+    motion, ends, feeds, lines, tools, machine_targets = [], [], [], [], [], []
     for number, raw in enumerate(text.splitlines(), start=1):
         line = _strip(raw)
         if not line:
@@ -76,7 +81,7 @@ def parse(text: str) -> Program:
         if leftover:
             raise InputError(f"cannot read '{raw.strip()}'", f"line {number}", "give a program of G0/G1 moves")
         target = position.copy()
-        moved = machine_frame = False
+        moved = machine_frame = change = False
         for letter, value in words:
             letter = letter.upper()
             v = float(value)
@@ -93,15 +98,25 @@ def parse(text: str) -> Program:
                 moved = True
             elif letter == "F":
                 feed = v
-            elif letter in "NMTSHDPLOQR":
+            elif letter == "T":
+                selected = int(round(v))
+            elif letter == "M" and int(round(v)) == 6:
+                change = True
+            elif letter in "NMSHDPLOQR":
                 continue
             else:
                 raise InputError(f"the word {letter}{value} is not supported", f"line {number}",
                                  "only G0/G1 moves in absolute millimetres are checked")
+        if change:
+            loaded = selected
+        named = np.full(3, np.nan)
         if moved and machine_frame:
-            for letter, _ in words:
+            for letter, value in words:
                 if letter.upper() in AXES:
-                    target[AXES.index(letter.upper())] = np.inf
+                    k = AXES.index(letter.upper())
+                    if k < 3:
+                        named[k] = float(value)
+                    target[k] = np.inf
         if moved:
             if motion_mode is None:
                 raise InputError("a move before any G0 or G1", f"line {number}", "start moves with G0 or G1")
@@ -109,6 +124,8 @@ def parse(text: str) -> Program:
             ends.append(target)
             feeds.append(feed)
             lines.append(number)
+            tools.append(loaded if loaded else selected)
+            machine_targets.append(named)
             position = target
     return Program(np.array(motion, dtype=np.int8), np.array(ends).reshape(-1, 6), np.array(feeds),
-                   np.array(lines))
+                   np.array(lines), np.array(tools, dtype=np.int64), np.array(machine_targets).reshape(-1, 3))

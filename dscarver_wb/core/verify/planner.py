@@ -94,31 +94,21 @@ def program_time(program, machine: Machine = Machine()) -> float:
     its F (the machine's feed where none is set), rotary moves at the rotary rate with the planner
     stopped around them. Moves from or to a position not known in program coordinates (the first
     move; a G53 retract in machine coordinates) are not timed, except their rotary part."""
-    total, chunk, speeds = 0.0, [], []
-    previous, rotary = None, None
-    for k in range(program.count):
-        end = program.end[k]
-        after = np.nan_to_num(end[3:])
-        if rotary is not None and not np.allclose(rotary, after, atol=1e-9):
-            total += block_time(np.array(chunk), np.array(speeds), machine) if speeds else 0.0
-            total += float(np.abs(after - rotary).max()) / machine.rotary_rate * 60.0
-            chunk, speeds = ([previous[:3]] if previous is not None else []), []
-        rotary = after
-        if not np.isfinite(end[:3]).all():
-            if speeds:
-                total += block_time(np.array(chunk), np.array(speeds), machine)
-            previous, chunk, speeds = None, [], []
-            continue
-        if previous is None:
-            previous, chunk, speeds = end, [end[:3]], []
-            continue
-        if program.motion[k] == 0:
-            speed = machine.rapid
-        else:
-            speed = program.feed[k] if np.isfinite(program.feed[k]) and program.feed[k] > 0 else machine.feed
-        chunk.append(end[:3])
-        speeds.append(speed)
-        previous = end
-    if speeds:
-        total += block_time(np.array(chunk), np.array(speeds), machine)
+    end = program.end
+    if not len(end):
+        return 0.0
+    rotary = np.nan_to_num(end[:, 3:])
+    turned = np.zeros(len(end), dtype=bool)
+    turned[1:] = ~np.isclose(rotary[1:], rotary[:-1], rtol=1e-5, atol=1e-9).all(axis=1)
+    total = float((np.abs(rotary[1:] - rotary[:-1]).max(axis=1)[turned[1:]]).sum()) / machine.rotary_rate * 60.0
+    known = np.isfinite(end[:, :3]).all(axis=1)
+    timed = known & np.concatenate([[False], known[:-1]])     # from a known place to a known place
+    feed = np.where(np.isfinite(program.feed) & (program.feed > 0), program.feed, machine.feed)
+    speed = np.where(program.motion == 0, machine.rapid, feed)
+    # The planner stops where the table turns and around moves it cannot place.
+    chunk = np.cumsum(turned | ~timed)
+    for c in np.unique(chunk[timed]):
+        moves = np.flatnonzero(timed & (chunk == c))
+        points = np.vstack([end[moves[0] - 1, :3], end[moves, :3]])
+        total += block_time(points, speed[moves], machine)
     return total

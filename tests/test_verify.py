@@ -1,0 +1,216 @@
+"""The stock simulation (`dscarver verify`) against closed forms: a raster on a flat leaves the
+analytic scallop, a plunge too deep is a gouge of that depth at its place and line, a rapid
+through the stock and a holder dragged through it are reported, what setup 1 removed is gone in
+setup 2; the cutters' solids against brute-force point tests; the stocks' volumes."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from dscarver_wb.core.errors import InputError
+from dscarver_wb.core.geometry.mesh import TriMesh, face_areas, signed_volume
+from dscarver_wb.core.program.machine import default_machine
+from dscarver_wb.core.samples.models import blob
+from dscarver_wb.core.verify import gcode
+from dscarver_wb.core.verify.endmill import EndMill, line_in_cutter
+from dscarver_wb.core.verify.simulation import VerifySettings, verify
+from dscarver_wb.core.verify.stock import (box_stock, cylinder_stock, make_stock, mesh_stock, offset_stock,
+                                           parse_stock)
+
+R, H = 2.0, 0.02                        # ball radius, target scallop
+GAP = 2 * math.sqrt(2 * R * H - H * H)  # the flat iso-scallop gap
+
+
+def block(low, high, name="block") -> TriMesh:
+    (x0, y0, z0), (x1, y1, z1) = low, high
+    V = np.array([[x0, y0, z0], [x1, y0, z0], [x1, y1, z0], [x0, y1, z0],
+                  [x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1]], float)
+    F = np.array([[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7], [0, 1, 5], [0, 5, 4], [1, 2, 6], [1, 6, 5],
+                  [2, 3, 7], [2, 7, 6], [3, 0, 4], [3, 4, 7]])
+    return TriMesh(V, F, name=name)
+
+
+PART = block((0, 0, 0), (20, 20, 10), "plate")
+
+
+def tool(**changes) -> dict:
+    return {"number": 1, "shape": "ballend", "diameter": 2 * R, "flute_length": 8.0, "shank_diameter": 2 * R,
+            **changes}
+
+
+def sheet(setups, tools=None, kinematics="3-axis") -> dict:
+    tools = tools or [tool()]
+    return {"format": "dscarver-setup-sheet/2", "scallop_height": H, "tool": tools[0], "tools": tools,
+            "machine": default_machine(kinematics, "linuxcnc").as_dict(), "setups": setups}
+
+
+def setup(name="Setup1", rotation=np.eye(3), translation=(0, 0, 0)) -> dict:
+    return {"name": name, "program": f"{name}.nc", "patches": [],
+            "fixture": {"rotation": np.asarray(rotation).tolist(), "translation": list(translation)}}
+
+
+def raster(z=10.0, step=GAP, extra=(), before=()) -> str:
+    """A zigzag over the plate's top at tip height z, passes `step` apart, from outside the stock."""
+    lines = ["G21 G90", "M6 T1", "G0 Z30", *before, "G0 X-3 Y-3", f"G1 Z{z:.4f} F250"]
+    for k, y in enumerate(np.arange(-3.0, 23.0 + 1e-9, step)):
+        lines += [f"G1 Y{y:.5f} F500", f"G1 X{23.0 if k % 2 == 0 else -3.0:.4f}"]
+    return "\n".join(lines + ["G0 Z30", *extra, "G0 Z30", "M2"])
+
+
+def simulate(programs: dict, part=PART, stock=None, tools=None, setups=None, **settings):
+    setups = setups or [setup(name) for name in programs]
+    parsed = {f"{name}.nc": gcode.parse(text) for name, text in programs.items()}
+    return verify(sheet(setups, tools), parsed, part, stock or box_stock(part, 1.0), VerifySettings(**settings))
+
+
+def top_face(result, margin=1.0):
+    p = result.remaining.points
+    on = (p[:, 2] > 10 - 1e-9) & (p[:, :2] > margin).all(axis=1) & (p[:, :2] < 20 - margin).all(axis=1)
+    return result.remaining.heights[on]
+
+
+@pytest.fixture(scope="module")
+def flat():
+    return simulate({"Setup1": raster()})
+
+
+def test_a_raster_on_a_flat_leaves_the_analytic_scallop(flat):
+    heights = top_face(flat)
+    # The blades are exact along their line: the cusps reach the analytic height to within the
+    # scallop of positions 0.05 mm apart along the pass (0.05^2 / 8R = 0.16 um).
+    assert heights.max() == pytest.approx(H, abs=3e-4)
+    assert heights.min() == pytest.approx(0.0, abs=1e-6)
+    # Mean of the scallop profile R - sqrt(R^2 - x^2) over one gap.
+    x = np.linspace(-GAP / 2, GAP / 2, 2001)
+    assert heights.mean() == pytest.approx(np.mean(R - np.sqrt(R * R - x * x)), rel=0.03)
+    # The dexels resolve the same surface to their spacing (0.25 mm: a cusp's slope 0.14 x h/2).
+    low, high = flat.stocks[-1].grids[2].extremes()
+    u, v = flat.stocks[-1].grids[2].coordinates()
+    over = (u[:, None] > 1) & (u[:, None] < 19) & (v[None, :] > 1) & (v[None, :] < 19)
+    assert np.nanmax(high[over]) - 10 == pytest.approx(H, abs=0.14 * flat.spacing / 2)
+    summary = flat.summary()
+    assert summary["ok"] and summary["gouge"]["max_mm"] < 1e-6
+    # The plate's sides keep the stock's 1 mm margin: never cut, reported as such.
+    assert summary["remaining"]["max_mm"] == pytest.approx(1.0, abs=1e-6)
+    assert summary["programs"][0]["removed_mm3"] == pytest.approx(22 * 22 * 1.0 - 20 * 20 * 0.0, rel=0.05)
+
+
+def test_a_plunge_too_deep_is_a_gouge_of_that_depth_at_its_place_and_line():
+    text = raster(extra=["G0 X7 Y12", "G1 Z9.9 F100"])
+    result = simulate({"Setup1": text})
+    summary = result.summary()
+    assert not summary["ok"]
+    place = summary["gouge"]["places"][0]
+    assert place["depth_mm"] == pytest.approx(0.1, abs=2e-3)
+    assert np.allclose(place["at"][:2], [7, 12], atol=0.15)
+    lines = text.splitlines()
+    assert lines[place["line"] - 1] == "G1 Z9.9 F100" and place["program"] == "Setup1.nc"
+    assert len(summary["gouge"]["places"]) == 1
+    assert summary["failures"][0].startswith("gouge 0.0") and "line" in summary["failures"][0]
+
+
+def test_a_rapid_through_the_stock_is_reported_with_its_line():
+    text = raster(before=["G0 X10 Y10", "G0 Z10.5", "G0 X14", "G0 Z30"])
+    summary = simulate({"Setup1": text}).summary()
+    rapids = summary["programs"][0]["rapids_through_material"]
+    # Down into the stock and across it (back up through its own hole cuts nothing).
+    assert rapids["moves"] == 2 and not summary["ok"]
+    assert {text.splitlines()[n - 1] for n in rapids["lines"]} == {"G0 Z10.5", "G0 X14"}
+    assert rapids["max_mm"] == pytest.approx(0.5, abs=0.05)        # 0.5 mm into the 11 mm top
+
+
+def test_a_holder_dragged_through_the_stock_is_reported_and_the_shank_above_the_flutes_too():
+    # 6 mm of stock over the plate, flutes 4 mm, stickout 5 mm, a 10 mm holder: a pass at the
+    # plate's top has the whole shank (1 mm of it, above the flutes) and 1 mm of the holder in
+    # the stock (the longest piece of material inside each, along the lines of the tool axis).
+    holder = tool(flute_length=4.0, stickout=5.0, holder_diameter=10.0, holder_length=20.0)
+    result = simulate({"Setup1": raster(step=1.0)}, stock=box_stock(PART, 6.0), tools=[holder])
+    row = result.summary()["programs"][0]
+    assert row["holder_in_material"]["moves"] > 0
+    assert row["holder_in_material"]["max_mm"] == pytest.approx(1.0, abs=0.05)
+    assert row["shank_in_material"]["moves"] > 0
+    assert row["shank_in_material"]["max_mm"] == pytest.approx(1.0, abs=0.05)
+    assert row["max_axial_depth_mm"] == pytest.approx(4.0, abs=1e-6)   # the flutes cut to their top
+    assert any("holder in material" in f for f in result.summary()["failures"])
+    # The first pass along the stock's middle is a full-width slot; later passes are not.
+    full = result.programs[0].full_width
+    assert 0 < full.sum() < 0.5 * (result.programs[0].program.motion == 1).sum()
+
+
+def test_what_setup_1_removed_is_gone_when_setup_2_starts():
+    # Setup 1 mills the top to 10 mm from above; setup 2 sees the part turned on its side (the
+    # fixture turns model +Y to the table's +Z) and rapids across with the ball's bottom at model
+    # z = 10.2, inside the top millimetre of stock, which only setup 1's cut has taken away.
+    turn = np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])     # q = turn m: model +Y up
+    across = "\n".join(["G21 G90", "M6 T1", "G0 X10 Y-12.2 Z40", "G0 Z5", "G0 X12", "G0 Z40", "M2"])
+    setups = [setup("Setup1"), setup("Setup2", turn)]
+    both = simulate({"Setup1": raster(), "Setup2": across}, setups=setups).summary()
+    assert both["programs"][1]["rapids_through_material"]["moves"] == 0 and both["ok"]
+    alone = simulate({"Setup2": across}, setups=[setup("Setup2", turn)]).summary()
+    assert alone["programs"][0]["rapids_through_material"]["moves"] >= 1
+    assert both["stock_after"][0]["volume_mm3"] == pytest.approx(both["stock_after"][1]["volume_mm3"], rel=1e-3)
+
+
+@pytest.mark.parametrize("shape, corner", [("ballend", 2.0), ("flat", 0.0), ("bullnose", 0.7)])
+def test_the_cutters_line_intervals_agree_with_point_tests(shape, corner):
+    mill = EndMill(2.0, corner, 6.0, 2.0, shape=shape)
+    rng = np.random.default_rng(7)
+    tip = np.array([0.3, -0.2, 0.1])
+    axis = rng.normal(size=3)
+    axis /= np.linalg.norm(axis)
+    t = np.linspace(-10, 10, 40001)
+    for _ in range(200):
+        origin = tip + rng.uniform(-3, 3, size=3) + 3 * axis * rng.uniform(0, 1)
+        direction = rng.normal(size=3)
+        direction /= np.linalg.norm(direction)
+        points = origin + t[:, None] * direction - tip
+        a = points @ axis
+        rho = np.linalg.norm(points - a[:, None] * axis, axis=1)
+        inside = (a >= 0) & (a <= mill.flute_length) & (rho <= mill.profile(a))
+        t0, t1 = line_in_cutter(origin, direction, tip, axis, mill.radius, mill.corner, mill.flute_length)
+        if not inside.any():
+            assert t0 >= t1 or t1 - t0 < 2e-3
+            continue
+        assert t0 == pytest.approx(t[inside].min(), abs=1e-3) and t1 == pytest.approx(t[inside].max(), abs=1e-3)
+
+
+def test_a_bull_nose_raster_leaves_its_own_closed_form_scallop():
+    # Passes s apart with a flat of 2 (R - r) between the corners: h = r - sqrt(r^2 - ((s - 2(R - r)) / 2)^2).
+    radius, corner, step = 3.0, 1.0, 4.4
+    bull = tool(shape="bullnose", diameter=2 * radius, corner_radius=corner, flute_length=8.0, shank_diameter=6.0)
+    result = simulate({"Setup1": raster(step=step)}, tools=[bull], sample_spacing=0.05)
+    expected = corner - math.sqrt(corner ** 2 - ((step - 2 * (radius - corner)) / 2) ** 2)
+    assert top_face(result, 3.0).max() == pytest.approx(expected, abs=5e-4)
+    assert np.mean(top_face(result, 3.0) < 1e-6) > 0.8          # the flats leave the face itself
+
+
+def test_stock_kinds_and_their_volumes(tmp_path):
+    part = blob(3)
+    volume = signed_volume(part.vertices, part.faces)
+    box = make_stock(box_stock(part, 2.0), 0.25)
+    size = part.vertices.max(axis=0) - part.vertices.min(axis=0) + 4.0
+    assert box.volume() == pytest.approx(np.prod(size), rel=0.01)
+    cylinder = cylinder_stock(part, 1.0)
+    assert make_stock(cylinder, 0.25).volume() == pytest.approx(
+        math.pi * cylinder.radius ** 2 * (cylinder.high[2] - cylinder.low[2]), rel=0.01)
+    grown = make_stock(offset_stock(part, 0.5), 0.25)
+    area = face_areas(part.vertices, part.faces).sum()
+    assert grown.volume() == pytest.approx(volume + 0.5 * area, rel=0.03)
+    assert make_stock(mesh_stock(part, "blob"), 0.25).volume() == pytest.approx(volume, rel=0.01)
+    assert parse_stock("cylinder:2", part).kind == "cylinder"
+    for bad in ("box:-1", "offset:0", "cylinder:x", "sphere"):
+        with pytest.raises(InputError):
+            parse_stock(bad, part)
+    inside_out = TriMesh(part.vertices, part.faces[:, ::-1], name="inside out")
+    with pytest.raises(InputError, match="encloses no volume"):
+        mesh_stock(inside_out, "inside-out.stl")
+
+
+def test_the_summary_is_json_and_says_the_resolution(flat):
+    summary = json.loads(json.dumps(flat.summary()))
+    assert summary["format"] == "dscarver-verify/1"
+    assert summary["resolution"]["dexel_spacing_mm"] == pytest.approx(R / 8)
+    assert summary["resolution"]["blade_spacing_mm"] == pytest.approx(GAP / 6)
+    assert summary["time_by_tool_s"]["1"] == pytest.approx(summary["time_s"]) and summary["time_s"] > 0
