@@ -160,7 +160,7 @@ def verification(model: str, summary: dict) -> str:
     """`dscarver verify`: the stock, each program's findings, the part's remaining material and
     gouges, and the verdict (core.verify.simulation.Verification.summary)."""
     res, rem, gouge = summary["resolution"], summary["remaining"], summary["gouge"]
-    lines = [f"{model}: {plural(len(summary['programs']), 'program')} on a {summary['stock']['describe']} "
+    lines = [f"{model}: {plural(len(summary['programs']), 'program')} on {summary['stock']['describe']} "
              f"({summary['stock']['volume_mm3'] / 1000:.1f} cm^3); dexels {res['dexel_spacing_mm']:.3f} mm, "
              f"{res['blades']} blades {res['blade_spacing_mm']:.3f} mm apart, {res['memory_mb']:.0f} MB",
              f"  {'program':22s} {'time min':>8s} {'removed cm3':>11s} {'rapids in':>9s} {'shank in':>8s} "

@@ -41,12 +41,20 @@ def rs274():
 
 
 def canonical_moves(program: Path, folder: Path):
-    """(feed?, X Y Z A B C) of every straight move LinuxCNC's interpreter makes of `program`."""
+    """(feed?, X Y Z A B C) of every straight move LinuxCNC's interpreter makes of `program`.
+    The trunnion's M428 / M429 (its switchable kinematics, remapped in its INI to HAL pins the
+    interpreter alone does not have) are given as subroutines that do nothing: the interpreter
+    applies no kinematics either way, so its canonical positions are the program's numbers."""
     table = folder / "tool.tbl"
     table.write_text("T1 P1 Z0 D4\n")
+    for name in ("kins_on", "kins_off"):
+        (folder / f"{name}.ngc").write_text(f"o<{name}> sub\no<{name}> endsub\nM2\n")
+    ini = folder / "rs274.ini"
+    ini.write_text(f"[RS274NGC]\nSUBROUTINE_PATH = {folder}\nREMAP = M428 modalgroup=10 ngc=kins_on\n"
+                   "REMAP = M429 modalgroup=10 ngc=kins_off\n")
     out = folder / (program.stem + ".canon")
-    done = subprocess.run([rs274(), "-t", str(table), "-g", str(program), str(out)], capture_output=True,
-                          text=True, timeout=120)
+    done = subprocess.run([rs274(), "-i", str(ini), "-t", str(table), "-g", str(program), str(out)],
+                          capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stdout + done.stderr
     assert (done.stdout + done.stderr).strip() == "executing", done.stdout + done.stderr   # no message
     kinds, points = [], []
@@ -56,6 +64,23 @@ def canonical_moves(program: Path, folder: Path):
             kinds.append(match.group(1) == "STRAIGHT_FEED")
             points.append([float(v) for v in match.group(2).split(",")])
     return np.array(kinds), np.array(points)
+
+
+def _aligned(theirs: np.ndarray, ours: np.ndarray):
+    """rs274's X Y Z A C per move of ours: it starts with a move from zero and repeats a
+    position for a G0 without words; pair each of our moves with the next of its moves whose A, C
+    and named-or-not Z agree in order (None when they do not pair up)."""
+    out = np.full_like(ours, np.nan)
+    j = 0
+    for k, row in enumerate(ours):
+        while j < len(theirs) and not (np.allclose(theirs[j, 3:], row[3:], atol=1e-9)
+                                       and (not np.isfinite(row[2]) or abs(theirs[j, 2] - row[2]) < 1e-9)):
+            j += 1
+        if j == len(theirs):
+            return None
+        out[k] = theirs[j]
+        j += 1
+    return out
 
 
 def rx(a):
@@ -233,14 +258,21 @@ def test_verify_moves_the_tool_where_linuxcncs_interpreter_does_and_proves_the_p
         first = int(np.argmax(known))
         assert known[first:].all() and first < 5
 
-        def distinct(points):
-            keep = np.concatenate([[True], np.abs(np.diff(points, axis=0)).max(axis=1) > 1e-9])
-            return points[keep]
-
-        ours, theirs = distinct(path[first:]), distinct(moves[:, [0, 1, 2, 3, 5]])
-        start = int(np.flatnonzero(np.abs(theirs - ours[0]).max(axis=1) < 1e-9)[0])
-        assert start < 5 and len(theirs) - start == len(ours)
-        assert np.allclose(theirs[start:], ours, atol=1e-9)
+        # Positions a line names are the interpreter's to the digit. An axis a line leaves out keeps
+        # the tool where it is; across a switch of kinematics (M429 before each G53 retract and
+        # table turn on this machine) the controller reads that place anew, which the interpreter
+        # alone cannot: only the named axes are compared there.
+        named = program.written[:, :3] | np.isfinite(program.machine_target)
+        rows = np.arange(len(path))[first:]
+        theirs = _aligned(moves[:, [0, 1, 2, 3, 5]], path)
+        assert theirs is not None, "the interpreter's moves and ours do not pair up"
+        for k in rows:
+            axes = np.flatnonzero(named[k])
+            assert np.allclose(path[k, axes], theirs[k, axes], atol=1e-9), (k, path[k], theirs[k])
+            assert np.allclose(path[k, 3:], theirs[k, 3:], atol=1e-9)
+        kins = program.kinematics
+        assert (kins[program.machine_target[:, 2] == sheet["machine"]["safe_z"]] == 0).all() \
+            if sheet["output"] == "tcp" else (kins == -1).all()      # every retract with identity kinematics
     done = subprocess.run(DSCARVER + ["verify", str(results[machine] / "blob-setups.json"), str(part), "--stock",
                                       "offset:0.3", "--json"], capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr

@@ -214,3 +214,34 @@ def test_the_summary_is_json_and_says_the_resolution(flat):
     assert summary["resolution"]["dexel_spacing_mm"] == pytest.approx(R / 8)
     assert summary["resolution"]["blade_spacing_mm"] == pytest.approx(GAP / 6)
     assert summary["time_by_tool_s"]["1"] == pytest.approx(summary["time_s"]) and summary["time_s"] > 0
+
+
+def test_a_retract_from_a_tilted_patch_with_the_rotary_kinematics_on_drags_the_tool_through_the_part():
+    """On a trunnion with LinuxCNC's xyzac-trt kinematics on (tcp output), G53 Z moves the tip
+    along the table's Z, not up the tool axis (LinuxCNC's simulator moves its joints so): from a
+    tilted patch under an overhang it cuts the overhang. DSCarver's programs retract with the
+    kinematics off (M429) and on again after the turn (M428): up the tool axis, clear."""
+    from dscarver_wb.core.program.machine import load_machine
+    from dscarver_wb.environment import resource
+
+    trunnion = load_machine(resource("machines", "linuxcnc-xyzac-trt.json"))
+    low = block((0, 0, 0), (20, 20, 8))
+    roof = block((0, -10, 10), (20, 20, 12))
+    part = TriMesh(np.vstack([low.vertices, roof.vertices]), np.vstack([low.faces, roof.faces + 8]), name="overhang")
+    # A -80: the tool axis (0, -0.985, 0.174) in the table frame, the ball against the low
+    # block's -Y face, under the roof.
+    touch = ["G21 G90", "M6 T1", "G0", "M429", "G53 Z110", "G0 A-80 C0", "M428", "G0 X10 Y-40 Z10",
+             "G0 X10 Y-0.3 Z4", "G1 X12 F500", "G0"]
+    dragged = "\n".join(touch + ["G53 Z110", "M2"])
+    retracted = "\n".join(touch + ["M429", "G53 Z110", "G0 A0 C0", "M428", "M2"])
+    setups = [setup("Setup1")]
+    for text, clean in ((dragged, False), (retracted, True)):
+        parsed = {"Setup1.nc": gcode.parse(text)}
+        result = verify({**sheet(setups), "machine": trunnion.as_dict()}, parsed, part, box_stock(part, 1.0))
+        summary = result.summary()
+        roof_blades = result.remaining.points[:, 2] > 9.9
+        gouged = result.remaining.heights[roof_blades].min() < -0.1
+        assert gouged != clean, summary["gouge"]
+        if not clean:
+            line = summary["gouge"]["places"][0]["line"]
+            assert text.splitlines()[line - 1] == "G53 Z110" and line > 8     # the retract, not the approach

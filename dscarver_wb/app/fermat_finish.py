@@ -333,6 +333,7 @@ class ObjectFermatFinish(PathOp.ObjectOp):
         placed = np.array([(m.x, m.y, m.z) for m in moves if None not in (m.x, m.y, m.z)], dtype=float).reshape(-1, 3)
         shown = machine.tool_to_program(placed, plan.a, plan.c) if plan.rotary else placed   # all at once: the hot loop
         written = iter(shown.tolist())
+        switching = switches_kinematics(machine) and retract
         for move in moves:
             if move.a is not None:
                 add(Path.Command(f"(tilt the table: A {plan.a:.3f} C {plan.c:.3f})"))
@@ -343,6 +344,8 @@ class ObjectFermatFinish(PathOp.ObjectOp):
             if move.kind != RAPID:
                 words["F"] = feeds.get(move.kind, self.vertFeed)
             add(Path.Command("G0" if move.kind == RAPID else "G1", words))
+            if move.a is not None and switching:
+                add(Path.Command(TCP_ON))       # the table is set: the tip in its frame again
         if retract:
             add_retract(add, machine)
         if plan.rotary:
@@ -350,6 +353,8 @@ class ObjectFermatFinish(PathOp.ObjectOp):
             # ObjectOp appends to every operation) is a plain descent above the upright part.
             add(Path.Command("(the table back to A0 C0)"))
             add(Path.Command("G0", {"A": 0.0, "C": 0.0}))
+            if switching:                       # at A0 C0 both kinematics read X Y Z alike
+                add(Path.Command(TCP_ON))
         if len(shown):
             (machine.check_travel if plan.rotary else machine.check_span)(np.array(shown), plan.a, plan.c, obj.Label)
 
@@ -374,10 +379,27 @@ class ObjectFermatFinish(PathOp.ObjectOp):
         obj.Report = ""
 
 
+# LinuxCNC's switchable kinematics (its sample trunnion's M428 / M429 remaps): with the xyzac-trt
+# kinematics on, G53 Z moves the tip along the *table's* Z and a table turn holds the tip at a
+# point of the table, so a retract from a tilted patch drags the tool sideways through the part
+# and a turn swings the spindle beyond its travel (both seen in LinuxCNC's simulator, caught by
+# dscarver verify). The retract and the turns run with identity kinematics instead.
+TCP_ON, TCP_OFF = "M428", "M429"
+
+
+def switches_kinematics(machine: MachineDefinition) -> bool:
+    """Programs in the tip-in-table-frame output turn the table with the controller's rotary
+    kinematics off (LinuxCNC's M429) and back on (M428) after."""
+    return machine.rotary and machine.output == "tcp" and machine.post == "linuxcnc"
+
+
 def add_retract(add, machine: MachineDefinition) -> None:
     """G53 G0 Z: the spindle to the machine's safe height in machine coordinates (G0 first, so
-    that the G53 move is a rapid whatever motion mode was in force)."""
+    that the G53 move is a rapid whatever motion mode was in force); with identity kinematics
+    first where the program otherwise runs with the rotary kinematics on."""
     add(Path.Command("G0"))
+    if switches_kinematics(machine):
+        add(Path.Command(TCP_OFF))
     add(Path.Command("G53", {"Z": machine.safe_z}))
 
 
@@ -389,7 +411,8 @@ def program_header(obj, machine: MachineDefinition) -> list:
     diameter = float(getattr(getattr(tool, "Tool", None), "Diameter", 0.0)) if tool is not None else 0.0
     lines = [f"DSCarver program for {machine.name}: {machine.kinematics}, output {machine.output}"]
     if machine.rotary and machine.output == "tcp":
-        lines.append("the controller's xyzac-trt kinematics must be on: X Y Z are the tool tip in the table frame")
+        lines.append("the controller's xyzac-trt kinematics must be on: X Y Z are the tool tip in the table frame; "
+                     f"the retracts and table turns run with them off ({TCP_OFF}), {TCP_ON} turns them on again")
     elif machine.rotary:
         lines.append("the controller's rotary kinematics must be off: X Y Z are machine coordinates from G54")
     x, y, z = machine.rot_point

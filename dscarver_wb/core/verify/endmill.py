@@ -21,7 +21,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+from .compiled import njit
 
 from ..errors import InputError
 

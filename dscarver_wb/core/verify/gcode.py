@@ -3,7 +3,8 @@
 Enough of RS274 for what DSCarver emits and checks: G0/G1 (modal), absolute X Y Z A B C and F,
 comments in parentheses or after ';', line numbers, G17/G21/G54/G90-style words, M and T words
 (the tool loaded by M6 is kept per move), G53 moves in machine coordinates (their values kept
-apart: the program's frame does not say where they are).
+apart: the program's frame does not say where they are), and LinuxCNC's switchable kinematics
+(M428 on, M429 identity) per move.
 Anything else (arcs, relative moves, inches) is refused: a program we cannot read back we cannot
 check.
 """
@@ -34,6 +35,9 @@ class Program:
     line: np.ndarray        # (k,) source line number (1-based)
     tool: np.ndarray | None = None            # (k,) tool number loaded (M6) during each move, 0: none
     machine_target: np.ndarray | None = None  # (k, 3) the X Y Z a G53 move names (NaN elsewhere)
+    kinematics: np.ndarray | None = None      # (k,) LinuxCNC's switchable kinematics in force:
+                                              # 1 rotary on (M428), 0 identity (M429), -1 not set
+    written: np.ndarray | None = None         # (k, 6) bool: the axes the move's own line names
 
     @property
     def count(self) -> int:
@@ -71,7 +75,8 @@ def parse(text: str) -> Program:
     position = np.full(6, np.nan)
     motion_mode, feed = None, np.nan
     selected = loaded = 0
-    motion, ends, feeds, lines, tools, machine_targets = [], [], [], [], [], []
+    switched = -1
+    motion, ends, feeds, lines, tools, machine_targets, kinematics, writtens = [], [], [], [], [], [], [], []
     for number, raw in enumerate(text.splitlines(), start=1):
         line = _strip(raw)
         if not line:
@@ -82,6 +87,7 @@ def parse(text: str) -> Program:
             raise InputError(f"cannot read '{raw.strip()}'", f"line {number}", "give a program of G0/G1 moves")
         target = position.copy()
         moved = machine_frame = change = False
+        given = np.zeros(6, dtype=bool)
         for letter, value in words:
             letter = letter.upper()
             v = float(value)
@@ -95,13 +101,15 @@ def parse(text: str) -> Program:
                 machine_frame |= code == 53
             elif letter in AXES:
                 target[AXES.index(letter)] = v
-                moved = True
+                given[AXES.index(letter)] = moved = True
             elif letter == "F":
                 feed = v
             elif letter == "T":
                 selected = int(round(v))
             elif letter == "M" and int(round(v)) == 6:
                 change = True
+            elif letter == "M" and int(round(v)) in (428, 429):
+                switched = 1 if int(round(v)) == 428 else 0
             elif letter in "NMSHDPLOQR":
                 continue
             else:
@@ -126,6 +134,9 @@ def parse(text: str) -> Program:
             lines.append(number)
             tools.append(loaded if loaded else selected)
             machine_targets.append(named)
+            kinematics.append(switched)
+            writtens.append(given)
             position = target
     return Program(np.array(motion, dtype=np.int8), np.array(ends).reshape(-1, 6), np.array(feeds),
-                   np.array(lines), np.array(tools, dtype=np.int64), np.array(machine_targets).reshape(-1, 3))
+                   np.array(lines), np.array(tools, dtype=np.int64), np.array(machine_targets).reshape(-1, 3),
+                   np.array(kinematics, dtype=np.int8), np.array(writtens, dtype=bool).reshape(-1, 6))

@@ -39,7 +39,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit, prange
+from .compiled import njit, prange
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
@@ -97,35 +97,76 @@ def _rotaries(a_deg: np.ndarray, c_deg: np.ndarray) -> np.ndarray:
     return M
 
 
+def tcp_moves(program, machine) -> np.ndarray:
+    """(k,) bool: the move's X Y Z are the tip in the table frame (the machine's tcp output with
+    the rotary kinematics on: not inside an M429 .. M428 stretch); else the machine's identity
+    reading (program = machine coordinates from G54 at the pivot)."""
+    if not (machine.rotary and machine.output == "tcp"):
+        return np.zeros(program.count, dtype=bool)
+    if program.kinematics is None:
+        return np.ones(program.count, dtype=bool)
+    return program.kinematics != 0
+
+
+def _shift(machine, a: np.ndarray) -> np.ndarray:
+    """(n, 3): the identity reading's offset from the table point, (I - Rx(A)) d."""
+    return machine.offset[None, :] - np.einsum("nij,j->ni", _rotaries(a, np.zeros_like(a)), machine.offset)
+
+
+def table_points(points, a, c, tcp, machine) -> np.ndarray:
+    """Table-frame tips of program X Y Z at (A, C) per row, each in its reading (tcp_moves)."""
+    points = np.asarray(points, dtype=float)
+    if not machine.rotary:
+        return points
+    table = np.einsum("ni,nij->nj", points - _shift(machine, a), _rotaries(a, c))
+    return np.where(np.asarray(tcp)[:, None], points, table)
+
+
+def program_points(table, a, c, tcp, machine) -> np.ndarray:
+    """The inverse of table_points: program X Y Z of table-frame tips in each row's reading."""
+    table = np.asarray(table, dtype=float)
+    if not machine.rotary:
+        return table
+    identity = np.einsum("nj,nij->ni", table, _rotaries(a, c)) + _shift(machine, a)
+    return np.where(np.asarray(tcp)[:, None], table, identity)
+
+
 def resolved_path(program, machine) -> np.ndarray:
-    """(k, 5) X Y Z A C after each move in the program's frame (NaN: not known). A G53 move
+    """(k, 5) X Y Z A C after each move in its reading (tcp_moves; NaN: not known). A G53 move
     names machine coordinates, the controller's world frame without the work offset, which
     DSCarver's programs set at the pivot (core.program.machine): program = named - pivot, as
-    LinuxCNC's interpreter reads it. That holds where the machine's definition says where its Z
-    travel is; for the generic machines a G53 move is a retract up out of everything (NaN)."""
+    LinuxCNC's interpreter reads it; an axis a move does not name keeps where the tool is, read
+    again across a switch of kinematics (which moves nothing). That holds where the machine's
+    definition says where its Z travel is; for the generic machines a G53 move is a retract up out
+    of everything (NaN)."""
     end = program.end
     path = np.column_stack([end[:, :3], np.nan_to_num(end[:, 3]), np.nan_to_num(end[:, 5])])
     targets = program.machine_target if program.machine_target is not None else np.full((len(end), 3), np.nan)
     if machine.limits.get("z") is None:
         path[:, :3][~np.isfinite(path[:, :3])] = np.nan
         return path
+    tcp = tcp_moves(program, machine)
+    written = program.written if program.written is not None else np.isfinite(end)
+    switched = np.zeros(len(end), dtype=bool)
+    switched[1:] = tcp[1:] != tcp[:-1]
     pivot = machine.rot_point
-    for k in np.flatnonzero(~np.isfinite(path[:, :3]).all(axis=1)):
+    for k in np.flatnonzero(~np.isfinite(path[:, :3]).all(axis=1) | switched | np.isfinite(targets).any(axis=1)):
         previous = path[k - 1, :3] if k else np.full(3, np.nan)
+        if k and switched[k]:       # the same place, read the other way (at the move's start table)
+            a, c = path[k - 1, 3:4], path[k - 1, 4:5]
+            previous = program_points(table_points(previous[None], a, c, tcp[k - 1:k], machine), a, c,
+                                      tcp[k:k + 1], machine)[0]
         named = np.isfinite(targets[k])
-        path[k, :3] = np.where(named, targets[k] - pivot, np.where(np.isfinite(end[k, :3]), end[k, :3], previous))
+        own = written[k, :3] & np.isfinite(end[k, :3])
+        path[k, :3] = np.where(named, targets[k] - pivot, np.where(own, end[k, :3], previous))
     return path
 
 
-def to_model(points: np.ndarray, a: np.ndarray, c: np.ndarray, machine, rotation, translation):
-    """(tips, axes) in model coordinates of program X Y Z at table (A, C) per row."""
-    M = _rotaries(a, c)
-    if machine.rotary and machine.output != "tcp":
-        shift = machine.offset[None, :] - np.einsum("nij,j->ni", _rotaries(a, np.zeros_like(a)), machine.offset)
-        table = np.einsum("ni,nij->nj", points - shift, M)
-    else:
-        table = points
-    axis = M[:, 2, :] if machine.rotary else np.tile([0.0, 0.0, 1.0], (len(points), 1))
+def to_model(points: np.ndarray, a: np.ndarray, c: np.ndarray, tcp: np.ndarray, machine, rotation, translation):
+    """(tips, axes) in model coordinates of program X Y Z at table (A, C) per row, each in its
+    reading (tcp_moves)."""
+    table = table_points(points, a, c, tcp, machine)
+    axis = _rotaries(a, c)[:, 2, :] if machine.rotary else np.tile([0.0, 0.0, 1.0], (len(points), 1))
     return (table - translation) @ rotation, axis @ rotation
 
 
@@ -143,8 +184,14 @@ def program_positions(program, machine, rotation, translation, step: float, reac
     model coordinates (see the module doc); `reach`: how far above its end a move from an unknown
     place starts."""
     path = resolved_path(program, machine)
+    tcp = tcp_moves(program, machine)
     k = len(path)
     before = np.vstack([np.full((1, 5), np.nan), path[:-1]])
+    switched = np.flatnonzero(np.concatenate([[False], tcp[1:] != tcp[:-1]]))
+    if len(switched):       # a move's start in its own reading
+        a, c = before[switched, 3], before[switched, 4]
+        before[switched, :3] = program_points(table_points(before[switched, :3], a, c, tcp[switched - 1], machine),
+                                              a, c, tcp[switched], machine)
     known = np.isfinite(before[:, :3]).all(axis=1) & np.isfinite(path[:, :3]).all(axis=1)
     delta = np.where(known[:, None], path - before, 0.0)
     arm = np.linalg.norm(np.where(known[:, None], path[:, :3], 0.0), axis=1) + 50.0
@@ -158,10 +205,12 @@ def program_positions(program, machine, rotation, translation, step: float, reac
     first = np.repeat(np.cumsum(counts) - counts, counts)
     t = ((np.arange(len(owner)) - first + 1) / np.repeat(np.maximum(counts, 1), counts))[:, None]
     points = before[owner] + t * delta[owner]
-    tips, axes = to_model(points[:, :3], points[:, 3], points[:, 4], machine, rotation, translation)
+    tips, axes = to_model(points[:, :3], points[:, 3], points[:, 4], tcp[owner], machine, rotation, translation)
     # Travel direction per move, from its ends in model coordinates.
-    start_tip, _ = to_model(np.nan_to_num(before[:, :3]), before[:, 3], before[:, 4], machine, rotation, translation)
-    end_tip, end_axis = to_model(np.nan_to_num(path[:, :3]), path[:, 3], path[:, 4], machine, rotation, translation)
+    start_tip, _ = to_model(np.nan_to_num(before[:, :3]), before[:, 3], before[:, 4], tcp, machine, rotation,
+                            translation)
+    end_tip, end_axis = to_model(np.nan_to_num(path[:, :3]), path[:, 3], path[:, 4], tcp, machine, rotation,
+                                 translation)
     travel = end_tip - start_tip
     if len(descents):
         d_owner = np.repeat(descents, down[descents])
@@ -411,7 +460,9 @@ def _slice(program, first: int, stop: int):
     pick = slice(first, stop)
     return replace(program, motion=program.motion[pick], end=program.end[pick], feed=program.feed[pick],
                    line=program.line[pick], tool=None if program.tool is None else program.tool[pick],
-                   machine_target=None if program.machine_target is None else program.machine_target[pick])
+                   machine_target=None if program.machine_target is None else program.machine_target[pick],
+                   kinematics=None if program.kinematics is None else program.kinematics[pick],
+                   written=None if program.written is None else program.written[pick])
 
 
 def _times(program, machine: Machine, tools: np.ndarray) -> dict:
@@ -494,8 +545,9 @@ def verify(sheet: dict, programs: dict, part: TriMesh, stock_shape: StockShape,
             mine = move_tools == number
             width[mine] = tools[int(number)].profile(engaged_depth[mine])
         full = (low <= -FULL_WIDTH * width) & (high >= FULL_WIDTH * width) & (width > 0)
-        fine.append((index, program_positions(program, definition, rotation, translation, FINE_STEP, reach),
-                     move_tools))
+        # The blades' positions are made again, one program at a time, when the blades are cut.
+        fine.append((index, lambda p=program, R=rotation, t=translation:
+                     program_positions(p, definition, R, t, FINE_STEP, reach), move_tools))
         times = _times(program, machine, move_tools)
         results.append(ProgramResult(setup["program"], setup["name"], program, sorted(set(move_tools.tolist())),
                                      removed, deepest, axial, full, shank, holder, float(sum(times.values())),
@@ -503,7 +555,8 @@ def verify(sheet: dict, programs: dict, part: TriMesh, stock_shape: StockShape,
         stocks.append(stock.copy())
     pool.shutdown()
     clock["stock"] = time.perf_counter()
-    remaining, normals, place, move, uncovered, sample_spacing = _blades(part, stock_shape, fine, tools, target, settings, stock)
+    remaining, normals, place, move, uncovered, sample_spacing = _blades(part, stock_shape, fine, tools, target,
+                                                                         settings, stock)
     line = np.array([results[p].program.line[m] if p >= 0 else 0 for p, m in zip(place, move)], dtype=np.int64)
     clock["blades"] = time.perf_counter()
     memory = stock.memory() * (1 + len(stocks))
@@ -529,7 +582,8 @@ def _blades(part: TriMesh, stock_shape: StockShape, fine: list, tools: dict, tar
     tops = thickness.copy()
     place = np.full(len(points), -1)
     move = np.zeros(len(points), dtype=np.int64)
-    for program_index, positions, move_tools in fine:
+    for program_index, make_positions, move_tools in fine:
+        positions = make_positions()
         position_tool = move_tools[positions.move]
         for number, cutter in tools.items():
             mine = np.flatnonzero(position_tool == number)

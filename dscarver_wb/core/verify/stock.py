@@ -29,7 +29,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit, prange
+from .compiled import njit, prange
 
 from ..errors import InputError
 from ..geometry.mesh import TriMesh, face_normals, signed_volume, vertex_normals
@@ -54,17 +54,19 @@ class StockShape:
 
     def describe(self) -> str:
         size = " x ".join(f"{v:.1f}" for v in self.high - self.low)
-        return {"box": f"box {size} mm", "cylinder": f"cylinder diameter {2 * self.radius:.1f} mm, "
-                f"height {self.high[2] - self.low[2]:.1f} mm", "offset": f"the part grown by {self.allowance:g} mm",
-                "mesh": f"mesh {self.label} ({size} mm)"}[self.kind]
+        return {"box": f"a box {size} mm", "cylinder": f"a cylinder {2 * self.radius:.1f} mm across, "
+                f"{self.high[2] - self.low[2]:.1f} mm high", "offset": f"the part grown by {self.allowance:g} mm",
+                "mesh": f"{self.label} ({size} mm)"}[self.kind]
 
 
 def box_stock(part: TriMesh, margin: float = DEFAULT_MARGIN) -> StockShape:
+    """The part's bounding box grown by `margin` on every side."""
     low, high = part.vertices.min(axis=0) - margin, part.vertices.max(axis=0) + margin
     return StockShape("box", low, high, label=f"box:{margin:g}")
 
 
 def cylinder_stock(part: TriMesh, margin: float = DEFAULT_MARGIN) -> StockShape:
+    """A cylinder along model Z around the part's footprint, `margin` wider and longer."""
     V = part.vertices
     lo, hi = V.min(axis=0), V.max(axis=0)
     centre = 0.5 * (lo[:2] + hi[:2])
@@ -75,6 +77,7 @@ def cylinder_stock(part: TriMesh, margin: float = DEFAULT_MARGIN) -> StockShape:
 
 
 def offset_stock(part: TriMesh, allowance: float) -> StockShape:
+    """The part grown by `allowance` along its vertex normals (the stock roughing leaves)."""
     V, F = part.vertices, part.faces
     grown = TriMesh(V + allowance * vertex_normals(V, F), F, name=f"{part.name} + {allowance:g} mm")
     return StockShape("offset", grown.vertices.min(axis=0), grown.vertices.max(axis=0), allowance=allowance,
@@ -82,6 +85,7 @@ def offset_stock(part: TriMesh, allowance: float) -> StockShape:
 
 
 def mesh_stock(mesh: TriMesh, label: str) -> StockShape:
+    """A closed mesh with outward faces, in the part's coordinates."""
     if signed_volume(mesh.vertices, mesh.faces) <= 0:
         raise InputError("the stock mesh encloses no volume (open, or its faces point inwards)", label,
                          "give a closed mesh with outward faces")
@@ -479,6 +483,7 @@ def cut(stock: Stock, tips, axes, sideways, owner, moves: int, cutter, pool=None
 
 
 def dominant_axis(axes: np.ndarray) -> np.ndarray:
+    """Per direction, the model axis (0, 1, 2) it lies closest to."""
     return np.argmax(np.abs(axes), axis=1)
 
 
