@@ -25,13 +25,15 @@ CANDIDATE_ROOTS = ("/usr/lib/freecad", "/usr/lib/freecad-python3", "/usr/local/l
 
 
 def freecad_paths() -> list[str]:
-    """FreeCAD's library folder (FreeCAD.so), Mod/Path, Ext and Mod, under the first root that has
-    them.
+    """FreeCAD's library folder (FreeCAD.so), Mod/Path (Mod/CAM in 1.x), Ext and Mod, under the
+    first root that has them.
 
     Debian's /usr/lib/freecad/lib is an alternatives link to the real folder; keep the link so that
     the paths survive a switch of alternatives."""
     for root in CANDIDATE_ROOTS:
-        paths = [os.path.join(root, sub) for sub in ("lib", "Mod/Path", "Mod/Draft", "Ext", "Mod")]
+        # FreeCAD 1.x renamed the Path workbench's folder Mod/CAM.
+        cam = next((sub for sub in ("Mod/CAM", "Mod/Path") if os.path.isdir(os.path.join(root, sub))), "Mod/Path")
+        paths = [os.path.join(root, sub) for sub in ("lib", cam, "Mod/Draft", "Ext", "Mod")]
         if os.path.isfile(os.path.join(paths[0], "FreeCAD.so")) and all(map(os.path.isdir, paths[1:])):
             return paths
     sys.exit("dscarver setup: FreeCAD (lib/FreeCAD.so, Mod/Path, Ext) was not found under "

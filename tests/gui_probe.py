@@ -363,8 +363,9 @@ def step_faces_finish(out):
 
 
 def step_simulator(out):
-    from PathScripts import PathSimulatorGui
+    from dscarver_wb.app.pathcompat import simulator_gui
 
+    PathSimulatorGui = simulator_gui()
     job = context["relief_job"]
     select(job)
     simulation = PathSimulatorGui.PathSimulation()
@@ -389,13 +390,14 @@ def step_simulator(out):
 def step_post(out):
     job = context["relief_job"]
     path = os.path.join(PICTURES, "relief.ngc")
-    job.PostProcessor = "linuxcnc"
+    from dscarver_wb.app.pathcompat import cam_command, preferences, set_job_post
+
+    set_job_post(job, "linuxcnc")
     job.PostProcessorArgs = "--no-header --no-show-editor"
     job.PostProcessorOutputFile = path
-    FreeCAD.ParamGet("User parameter:BaseApp/Preferences/Mod/Path").SetString(
-        "PostProcessorOutputPolicy", "Append Unique ID on conflict")
+    preferences().SetString("PostProcessorOutputPolicy", "Append Unique ID on conflict")
     select(job)
-    FreeCADGui.runCommand("Path_Post")
+    FreeCADGui.runCommand(cam_command("Post"))
     pump(0.5)
     out.update({"exists": os.path.isfile(path)})
     if out["exists"]:

@@ -17,13 +17,10 @@ from dscarver_wb.core.errors import InputError
 from dscarver_wb.core.samples.models import blob, relief, slotted_block
 
 COARSE = dict(CellCount=300, DirectionCount=300, OrientationCount=200)
-BITS = "/usr/share/freecad/Mod/Path/Tools/Bit"
-
-
 def tool_controller(bit_file: str, name: str):
-    from PathScripts import PathToolBit, PathToolController
+    from dscarver_wb.app.pathcompat import PathToolController, new_tool_bit, tool_bit_folder
 
-    bit = PathToolBit.Factory.CreateFrom(os.path.join(BITS, bit_file), name + "Bit")
+    bit = new_tool_bit(FreeCAD.ActiveDocument, os.path.join(tool_bit_folder(), "Bit", bit_file), name + "Bit")
     return PathToolController.Create(name, tool=bit, toolNumber=1)
 
 

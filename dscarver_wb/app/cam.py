@@ -10,8 +10,6 @@ a setup, each in its own fixture frame that turns that axis to +Z.
 
 from __future__ import annotations
 
-import contextlib
-import io
 import os
 from dataclasses import dataclass
 
@@ -24,8 +22,8 @@ from ..core.errors import InputError
 from ..core.setups.kinematics import program_frame
 from . import fermat_finish
 from .feature import kind
-from .pathcompat import (Path, PathJob, PathPostProcessor, PathToolBit, PathToolController, job_gui,
-                         job_tool_controller, tool_bit_folder)
+from .pathcompat import (Path, PathJob, PathToolController, job_gui, job_tool_controller, new_tool_bit, run_post,
+                         tool_bit_folder)
 
 POST_ARGUMENTS = "--no-header --no-show-editor"   # no time stamp: equal inputs, equal programs
 
@@ -45,7 +43,7 @@ def ball_end_controller(document, diameter: float, flute_length: float, shank_di
     """A tool controller with a ball-end ToolBit of FreeCAD's own library shape; feeds in mm/min."""
     source = os.path.join(tool_bit_folder(), "Bit", "6mm_Ball_End.fctb")
     label = name or f"TC: {diameter:g} mm ball end"
-    bit = PathToolBit.Factory.CreateFrom(source, "BallEnd")
+    bit = new_tool_bit(document, source, "BallEnd")
     bit.Label = f"{diameter:g} mm ball end"
     bit.Diameter = diameter
     bit.CuttingEdgeHeight = flute_length
@@ -269,23 +267,10 @@ def post_objects(job) -> list:
 def post_job(job, post: str, filename: str) -> str:
     """Write the Job's program with FreeCAD's post-processor `post` to `filename`; return the text."""
     post = POSTS.key(post)
-    factory = getattr(PathPostProcessor, "PostProcessorFactory", None)
-    if factory is not None:       # FreeCAD 1.0+: the post takes the Job (not run here: 0.20.2)
-        job.PostProcessorArgs = POST_ARGUMENTS
-        text = "".join(code for _, code in factory.get_post_processor(job, post).export())
-        with open(filename, "w") as out:
-            out.write(text)
-        return text
-    processor = PathPostProcessor.PostProcessor.load(post)
-    chatter = io.StringIO()       # the posts print their progress to stdout
-    if os.path.exists(filename):
-        os.remove(filename)
-    with contextlib.redirect_stdout(chatter):
-        text = processor.export(post_objects(job), filename, POST_ARGUMENTS)
-    if text is None:              # grbl writes the file and returns nothing
-        if not os.path.isfile(filename):
-            raise InputError(f"FreeCAD's {post} post wrote no program: {chatter.getvalue().strip()}",
-                             job.Label, "check the Job's operations for errors")
-        with open(filename) as handle:
-            text = handle.read()
+    try:
+        text = run_post(job, post, filename, POST_ARGUMENTS, lambda: post_objects(job))
+    except LookupError as exc:
+        raise InputError(str(exc), job.Label, "install FreeCAD's CAM posts or pick another --post") from None
+    if text is None:
+        raise InputError(f"FreeCAD's {post} post wrote no program", job.Label, "check the Job's operations for errors")
     return text

@@ -35,6 +35,7 @@ from ..results import (ResultFolder, WriteError, disk_full, folder_size, full_di
                        write_text)
 from . import accessibility, cam, fermat_finish, progress, setups
 from .partmesh import mesh_to_feature
+from .pathcompat import set_job_post
 
 SHEET_FORMAT = "dscarver-setup-sheet/2"
 
@@ -332,7 +333,7 @@ def _write_staged(carving: Carving, stage: str, names: ResultNames, listener, sc
         if listener:
             listener(f"post-processing {plan.name} ({o.post})", k / max(1, len(carving.jobs)))
         path = os.path.join(stage, names.program(k))
-        job.PostProcessor = o.post
+        set_job_post(job, o.post)
         job.PostProcessorArgs = cam.POST_ARGUMENTS
         job.PostProcessorOutputFile = path
         text = cam.post_job(job, o.post, path)

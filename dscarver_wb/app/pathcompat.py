@@ -15,6 +15,7 @@ try:                                   # FreeCAD 0.21 and 1.x
     import Path.Main.Job as PathJob
     import Path.Op.Base as PathOp
     import Path.Post.Processor as PathPostProcessor
+    import Path.Preferences as PathPreferences
     import Path.Tool.Bit as PathToolBit
     import Path.Tool.Controller as PathToolController
     import PathScripts.PathUtils as PathUtils
@@ -51,9 +52,11 @@ except ImportError:                    # FreeCAD 0.20
 import FreeCAD
 import Path
 
-__all__ = ["Path", "PathJob", "PathOp", "PathPostProcessor", "PathSetupSheet", "PathToolBit",
+__all__ = ["Path", "PathJob", "PathOp", "PathPostProcessor", "PathPreferences", "PathSetupSheet", "PathToolBit",
            "PathToolController", "PathUtil", "PathUtils", "cam_command", "choosing_tool_controller", "is_job",
-           "is_tool_controller", "job_gui", "job_tool_controller", "op_gui", "tool_bit_folder"]
+           "is_tool_controller", "job_gui", "job_tool_controller", "new_tool_bit", "op_gui", "post_module",
+           "preferences", "run_post", "set_job_post", "simulator_gui", "tool_bit_folder", "tool_controller_gui",
+           "tool_shape"]
 
 
 def op_gui():
@@ -75,6 +78,29 @@ def job_gui():
     return PathJobGui
 
 
+def simulator_gui():
+    """FreeCAD's CAM simulator module (GUI only): its PathSimulation task."""
+    try:
+        import Path.Main.Gui.Simulator as PathSimulatorGui
+    except ImportError:
+        from PathScripts import PathSimulatorGui
+    return PathSimulatorGui
+
+
+def tool_controller_gui():
+    """FreeCAD's tool-controller view provider class (GUI only)."""
+    try:
+        from Path.Tool.Gui.Controller import ViewProvider
+    except ImportError:
+        from PathScripts.PathToolControllerGui import ViewProvider
+    return ViewProvider
+
+
+def preferences():
+    """FreeCAD's CAM preference group (Mod/Path in 0.20, Mod/CAM in 1.x), as FreeCAD names it."""
+    return PathPreferences.preferences()
+
+
 def cam_command(name: str):
     """FreeCAD's own CAM command `name` ("Post", "Simulator") under its id in this version:
     Path_<name> (0.20, 0.21) or CAM_<name> (1.x); None when absent."""
@@ -92,6 +118,95 @@ def tool_bit_folder() -> str:
         if os.path.isdir(folder):
             return folder
     raise FileNotFoundError("FreeCAD's Path tool library was not found")
+
+
+# --- tool bits: 0.20 .. 1.0 make them with Bit.Factory; 1.1's tool-bit models with ToolBit
+
+def new_tool_bit(document, source: str, label: str):
+    """A tool bit in `document` from a .fctb file of FreeCAD's library, the way this FreeCAD makes
+    them: Path.Tool.Bit.Factory.CreateFrom(path, name) (0.20 .. 1.0; PathScripts.PathToolBit in
+    0.20), or ToolBit.from_file(path).attach_to_doc(doc, label=...) of the tool-bit models that
+    Path.Tool.Bit names in 1.1, which has no Factory."""
+    factory = getattr(PathToolBit, "Factory", None)
+    if factory is not None and hasattr(factory, "CreateFrom"):
+        return factory.CreateFrom(source, label)
+    model = getattr(PathToolBit, "ToolBit", None)
+    if model is not None and hasattr(model, "from_file"):
+        return model.from_file(source).attach_to_doc(document, label=label)
+    raise RuntimeError(f"FreeCAD's {getattr(PathToolBit, '__name__', 'tool bits')} has neither Factory.CreateFrom "
+                       "nor ToolBit.from_file: a FreeCAD this workbench does not know")
+
+
+def tool_shape(tool) -> str:
+    """The bit's shape name, lower case, wherever this FreeCAD keeps it: ShapeType / ShapeID (1.1:
+    "Ballend", "ballend"), ShapeName (0.20: "ballend"; 0.21 .. 1.0: an enumeration), BitShape
+    (0.20: the shape file's path), or a legacy Path.Tool's ToolType ("BallEndMill")."""
+    for name in ("ShapeType", "ShapeID", "ShapeName", "BitShape"):
+        value = getattr(tool, name, None)
+        if value:
+            return os.path.splitext(os.path.basename(str(value)))[0].lower()
+    return str(getattr(tool, "ToolType", "")).lower()
+
+
+# --- posts: 0.20's PostProcessor.load(name).export(objects, file, args); 1.0+'s factory on the Job
+
+def post_module(name: str) -> str:
+    """The post-processor script to run for `name`: `<name>_legacy` where this FreeCAD has one
+    (FreeCAD 1.1 gave the names linuxcnc, grbl, ... to refactored class posts and kept the
+    scripts 0.20 ships as *_legacy: those write what DSCarver's programs are checked against),
+    else `name`."""
+    for folder in PathPreferences.searchPathsPost():
+        if os.path.isfile(os.path.join(folder, f"{name}_legacy_post.py")):
+            return f"{name}_legacy"
+    return name
+
+
+def set_job_post(job, name: str):
+    """Name the Job's post-processor (what FreeCAD's own Post command then runs): `name`, or its
+    legacy script where the Job lists only those (FreeCAD main); None when it lists neither."""
+    try:
+        choices = job.getEnumerationsOfProperty("PostProcessor") or []
+    except (AttributeError, Exception):
+        choices = []
+    for candidate in (name, f"{name}_legacy"):
+        if candidate in choices or not choices and candidate == name:
+            job.PostProcessor = candidate
+            return candidate
+    return None
+
+
+def run_post(job, name: str, filename: str, arguments: str, objects=None):
+    """Run FreeCAD's post `name` on the Job into `filename`; the program text, or None when the
+    post returned nothing. 1.0+: PostProcessorFactory.get_post_processor(job, name), which gives
+    None (1.0) or a CAMError object (main) when there is no such post, and whose export() gives
+    [(section, gcode or None)]; 0.20: PostProcessor.load(name).export(objects, filename, args),
+    with `objects()` what FreeCAD's Post command hands it."""
+    import io
+
+    factory = getattr(PathPostProcessor, "PostProcessorFactory", None)
+    if factory is not None:
+        job.PostProcessorArgs = arguments
+        module = post_module(name)
+        processor = factory.get_post_processor(job, module)
+        if processor is None or isinstance(processor, Exception) or not hasattr(processor, "export"):
+            raise LookupError(f"FreeCAD has no post-processor '{module}'" + (f" ({processor})" if processor else ""))
+        sections = processor.export()
+        if sections is None:
+            return None
+        text = sections if isinstance(sections, str) else "".join(code for _, code in sections if code)
+        with open(filename, "w") as out:
+            out.write(text)
+        return text
+    processor = PathPostProcessor.PostProcessor.load(name)
+    chatter = io.StringIO()       # the posts print their progress to stdout
+    if os.path.exists(filename):
+        os.remove(filename)
+    with contextlib.redirect_stdout(chatter):
+        text = processor.export(objects(), filename, arguments)
+    if text is None and os.path.isfile(filename):    # grbl writes the file and returns nothing
+        with open(filename) as handle:
+            text = handle.read()
+    return text
 
 
 # --- FreeCAD behaviour DSCarver works around (each patch in force only for one call)

@@ -14,9 +14,11 @@ def _mm(value) -> float:
 
 
 def is_ball_end(tool) -> bool:
-    """ToolBits name their shape file (ballend.fcstd); legacy Path.Tool objects a ToolType."""
-    shape = str(getattr(tool, "ShapeName", "") or getattr(tool, "BitShape", "")).lower()
-    return "ball" in shape or str(getattr(tool, "ToolType", "")) == "BallEndMill"
+    """A ball-end bit by its shape, however this FreeCAD names it (pathcompat.tool_shape): a tool
+    bit of FreeCAD's ballend shape, or a legacy Path.Tool of type BallEndMill."""
+    from .pathcompat import tool_shape
+
+    return tool_shape(tool) in ("ballend", "ballendmill")
 
 
 def cutter_from_tool_controller(controller, holder_diameter: float = 0.0, holder_length: float = 0.0) -> Cutter:

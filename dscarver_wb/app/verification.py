@@ -26,6 +26,7 @@ from ..core.verify.planner import Machine
 from . import cam
 from .feature import kind
 from .partmesh import mesh_from_shape
+from .pathcompat import set_job_post
 from .toolbits import cutter_from_tool_controller
 
 # Remaining material classes on the part (upper bound in target multiples, colour, label).
@@ -82,7 +83,8 @@ def document_sheet(setups_obj, folder: str):
             tools[number].update(holder)
         name = f"{job.DSCarverPlan}.nc"
         path = os.path.join(folder, name)
-        job.PostProcessor, job.PostProcessorArgs = machine.post, cam.POST_ARGUMENTS
+        set_job_post(job, machine.post)
+        job.PostProcessorArgs = cam.POST_ARGUMENTS
         cam.post_job(job, machine.post, path)
         setups.append({"name": job.DSCarverPlan, "program": name, "job": job.Name,
                        "fixture": {"rotation": np.asarray(plan.rotation).tolist(),

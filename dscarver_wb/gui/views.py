@@ -50,11 +50,9 @@ def _job(obj):
 
 
 def _tool_controller(obj):
-    try:
-        from Path.Tool.Gui.Controller import ViewProvider
-    except ImportError:
-        from PathScripts.PathToolControllerGui import ViewProvider
-    ViewProvider(obj.ViewObject)
+    from ..app.pathcompat import tool_controller_gui
+
+    tool_controller_gui()(obj.ViewObject)
 
 
 _ATTACH = {"Accessibility": _accessibility, "Setups": _setups, "FermatFinish": _finish, "Job": _job,
