@@ -51,6 +51,15 @@ def verify(sheet: Path, mesh: Path, *options) -> tuple:
     return json.loads(run.stdout), time.perf_counter() - started, float(run.stderr.strip().splitlines()[-1])
 
 
+def verdict(summary: dict) -> str:
+    """'proven', or how many moves have the shank or holder in material or rapid through it."""
+    if summary["ok"]:
+        return "proven"
+    moves = sum(p[key]["moves"] for p in summary["programs"]
+                for key in ("shank_in_material", "holder_in_material", "rapids_through_material"))
+    return f"{moves} moves" + (", gouge" if summary["gouge"]["places"] else "")
+
+
 def main():
     parser = common.arguments("remaining material and stock pictures per mesh (on the block)")
     parser.add_argument("--work", default=str(ROOT / "out" / "bench" / "verify"),
@@ -61,7 +70,7 @@ def main():
     print("60 mm parts, 4 mm ball, 0.02 mm scallop, LinuxCNC xyzac-trt; stocks: the part + 0.3 mm, and a "
           "box 3 mm around it")
     header = (f"{'mesh':10s} {'moves':>7s} {'positions':>9s} {'blades':>7s} {'lines':>7s} | {'stock s':>7s} "
-              f"{'blades s':>8s} {'all s':>6s} {'peak MB':>7s} | {'<=1.1h':>6s} {'measure':>7s} {'gouge':>6s} | "
+              f"{'blades s':>8s} {'all s':>6s} {'peak MB':>7s} | {'<=1.1h':>6s} {'measure':>7s} {'gouge':>6s} {'verdict':>12s} | "
               f"{'block: left cm3':>15s} {'shank in':>8s} {'rapids in':>9s} {'s':>4s} {'MB':>5s}")
     print(header)
     print("-" * len(header))
@@ -81,13 +90,15 @@ def main():
               f"{sum(p['simulated_positions'] for p in programs):9d} {res['blades']:7d} {res['dexel_lines']:7d} | "
               f"{roughed['seconds']['stock']:7.1f} {roughed['seconds']['blades']:8.1f} {seconds:6.1f} {memory:7.0f} | "
               f"{100 * roughed['remaining']['within_1.1_target']:5.1f}% {100 * measured['within_1.1_target']:6.1f}% "
-              f"{roughed['gouge']['max_mm']:6.4f} | {block['remaining']['excess_volume_mm3'] / 1000:15.1f} "
+              f"{roughed['gouge']['max_mm']:6.4f} {verdict(roughed):>12s} | "
+              f"{block['remaining']['excess_volume_mm3'] / 1000:15.1f} "
               f"{sum(p['shank_in_material']['moves'] for p in block['programs']):8d} "
               f"{sum(p['rapids_through_material']['moves'] for p in block['programs']):9d} "
               f"{block_seconds:4.0f} {block_memory:5.0f}", flush=True)
     print("moves: program moves read back; positions: cutter positions removing stock (h/2 apart); lines: "
           "dexel lines of the three grids; <=1.1h: verify's share of the part within 1.1 x target on the "
-          "grown part, measure: the same from dscarver measure")
+          "grown part, measure: the same from dscarver measure; verdict: on the grown part, proven or the "
+          "moves with the shank or holder in material or a rapid through it")
 
 
 if __name__ == "__main__":
