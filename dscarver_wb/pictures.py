@@ -295,7 +295,7 @@ def stock_figure(result, path: str, dpi: int = 90) -> str:
     for r, (program, stock) in enumerate(zip(result.programs, result.stocks)):
         for c, (name, view) in enumerate(VIEWS):
             axis = int(np.argmax(np.abs(view)))
-            low, high = stock.grids[axis].extremes()
+            low, high = stock.views[axis]
             image = high if view[axis] > 0 else -low
             shaded = _hillshade(image, stock.spacing)
             ax = axes[r, c]

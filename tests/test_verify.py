@@ -86,8 +86,8 @@ def test_a_raster_on_a_flat_leaves_the_analytic_scallop(flat):
     x = np.linspace(-GAP / 2, GAP / 2, 2001)
     assert heights.mean() == pytest.approx(np.mean(R - np.sqrt(R * R - x * x)), rel=0.03)
     # The dexels resolve the same surface to their spacing (0.25 mm: a cusp's slope 0.14 x h/2).
-    low, high = flat.stocks[-1].grids[2].extremes()
-    u, v = flat.stocks[-1].grids[2].coordinates()
+    low, high = flat.final_stock.grids[2].extremes()
+    u, v = flat.final_stock.grids[2].coordinates()
     over = (u[:, None] > 1) & (u[:, None] < 19) & (v[None, :] > 1) & (v[None, :] < 19)
     assert np.nanmax(high[over]) - 10 == pytest.approx(H, abs=0.14 * flat.spacing / 2)
     summary = flat.summary()

@@ -50,7 +50,7 @@ from ..program.machine import default_machine, parse_machine
 from .endmill import EndMill, line_in_cutter
 from .measurement import surface_samples
 from .planner import Machine, program_time
-from .stock import StockShape, cut, default_spacing, interference_depth, make_stock, material_along
+from .stock import Stock, StockShape, cut, default_spacing, interference_depth, make_stock, material_along, snapshot
 
 BLOCK = 256                 # positions removed before the shank and holder are checked
 CHECK_STEP = 0.5            # mm of travel between shank and holder checks, at least h
@@ -340,13 +340,14 @@ class Verification:
     initial_volume: float
     part_volume: float
     programs: list
-    stocks: list            # Stock after each setup
+    stocks: list            # core.verify.stock.StockView after each setup
     remaining: Residual     # per blade on the part
     sample_normals: np.ndarray  # (samples, 3) the blades' directions
     gouge_place: np.ndarray  # (samples,) program index of the position that cut each blade lowest (-1)
     gouge_line: np.ndarray   # (samples,) its source line (0)
     uncovered: float        # share of the part's samples outside the stock
     memory_bytes: int
+    final_stock: Stock = None   # the whole model after the last setup
     seconds: dict = field(default_factory=dict)
 
     def gouges(self, limit: int = 10) -> list:
@@ -410,14 +411,14 @@ class Verification:
             g = gouges[0]
             failures.insert(0, f"gouge {g['depth_mm']:.3f} mm deep at ({g['at'][0]:.2f}, {g['at'][1]:.2f}, "
                                f"{g['at'][2]:.2f}) by {g['program']} line {g['line']}")
-        final = self.stocks[-1].volume() if self.stocks else self.initial_volume
+        final = self.final_stock.volume()
         return {"format": "dscarver-verify/1",
                 "stock": {"kind": self.stock_shape.kind, "label": self.stock_shape.label,
                           "describe": self.stock_shape.describe(),
                           "low": [float(v) for v in self.stock_shape.low],
                           "high": [float(v) for v in self.stock_shape.high], "volume_mm3": self.initial_volume},
                 "resolution": {"dexel_spacing_mm": self.spacing, "blade_spacing_mm": self.sample_spacing,
-                               "blades": int(len(heights)), "dexel_lines": self.stocks[0].lines() if self.stocks else 0,
+                               "blades": int(len(heights)), "dexel_lines": self.final_stock.lines(),
                                "memory_mb": self.memory_bytes / 2 ** 20},
                 "target_mm": self.target, "programs": rows,
                 "time_s": float(sum(r.time_s for r in self.programs)),
@@ -431,7 +432,7 @@ class Verification:
                               "part_outside_stock": self.uncovered},
                 "gouge": {"max_mm": float(max(0.0, -heights.min())) if len(heights) else 0.0,
                           "tolerance_mm": self.settings.gouge_tolerance, "places": gouges},
-                "stock_after": [{"setup": r.setup, "volume_mm3": s.volume()} for r, s in zip(self.programs, self.stocks)],
+                "stock_after": [{"setup": r.setup, "volume_mm3": s.volume_mm3} for r, s in zip(self.programs, self.stocks)],
                 "seconds": self.seconds, "failures": failures, "ok": not failures}
 
 
@@ -552,18 +553,18 @@ def verify(sheet: dict, programs: dict, part: TriMesh, stock_shape: StockShape,
         results.append(ProgramResult(setup["program"], setup["name"], program, sorted(set(move_tools.tolist())),
                                      removed, deepest, axial, full, shank, holder, float(sum(times.values())),
                                      times, time.perf_counter() - began, len(positions.move)))
-        stocks.append(stock.copy())
+        stocks.append(snapshot(stock))
     pool.shutdown()
     clock["stock"] = time.perf_counter()
     remaining, normals, place, move, uncovered, sample_spacing = _blades(part, stock_shape, fine, tools, target,
                                                                          settings, stock)
     line = np.array([results[p].program.line[m] if p >= 0 else 0 for p, m in zip(place, move)], dtype=np.int64)
     clock["blades"] = time.perf_counter()
-    memory = stock.memory() * (1 + len(stocks))
+    memory = stock.memory() + sum(a.nbytes + b.nbytes for s in stocks for a, b in s.views)
     seconds = {"stock": clock["stock"] - clock["start"], "blades": clock["blades"] - clock["stock"]}
     return Verification(stock_shape, spacing, sample_spacing, settings, target, initial,
                         signed_volume(part.vertices, part.faces), results, stocks, remaining, normals, place, line, uncovered,
-                        memory, seconds)
+                        memory, stock, seconds)
 
 
 def _blades(part: TriMesh, stock_shape: StockShape, fine: list, tools: dict, target: float,

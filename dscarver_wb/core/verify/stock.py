@@ -153,10 +153,6 @@ class DexelGrid:
         high = np.where(n > 0, self.hi[np.arange(len(n)), np.maximum(n - 1, 0)], np.nan)
         return low.reshape(self.shape), high.reshape(self.shape)
 
-    def copy(self) -> "DexelGrid":
-        return DexelGrid(self.axis, self.origin.copy(), self.spacing, self.shape, self.lo.copy(), self.hi.copy(),
-                         self.count.copy())
-
 
 @dataclass
 class Stock:
@@ -171,14 +167,24 @@ class Stock:
         """Material volume, mm^3 (the mean of the three grids' estimates)."""
         return float(np.mean([g.volume() for g in self.grids]))
 
-    def copy(self) -> "Stock":
-        return Stock(self.shape, self.spacing, self.low.copy(), self.high.copy(), [g.copy() for g in self.grids])
-
     def lines(self) -> int:
         return int(sum(len(g.count) for g in self.grids))
 
     def memory(self) -> int:
         return int(sum(g.lo.nbytes + g.hi.nbytes + g.count.nbytes for g in self.grids))
+
+
+@dataclass(frozen=True)
+class StockView:
+    """The stock after one setup as the pictures and the summary keep it: per grid its lines'
+    first and last material (images), and the volume."""
+    views: tuple            # per model axis: (lowest, highest) images
+    spacing: float
+    volume_mm3: float
+
+
+def snapshot(stock: Stock) -> StockView:
+    return StockView(tuple(g.extremes() for g in stock.grids), stock.spacing, stock.volume())
 
 
 def make_stock(shape: StockShape, spacing: float, reach: float = 0.0) -> Stock:
@@ -418,15 +424,18 @@ def cut_grid(lo, hi, count, axis, origin, spacing, shape, tips, axes, sideways, 
 
 
 @njit(cache=True, parallel=True)
-def interference(lo, hi, count, axis, origin, spacing, shape, tips, axes, owner, radius, a0, a1, worst):
-    """Longest piece of material inside the cylinder of `radius` around tip + a u, a in [a0, a1],
-    per move (owner), on one grid's lines: how deep a shank or holder runs into the stock."""
+def interference(lo, hi, count, axis, origin, spacing, shape, tips, axes, owner, radius, a0, tops, worst):
+    """Longest piece of material inside the cylinder of `radius` around tip + a u, a in [a0,
+    tops[i]], per move (owner), on one grid's lines: how deep a shank or holder runs into the
+    stock."""
     d = np.zeros(3)
     d[axis] = 1.0
     depth = np.zeros(len(tips))
     for i in prange(len(tips)):
         o = np.zeros(3)
-        p, u = tips[i], axes[i]
+        p, u, a1 = tips[i], axes[i], tops[i]
+        if a1 <= a0:
+            continue
         base = np.empty(3)
         for k in range(3):
             base[k] = p[k] + a0 * u[k]
@@ -494,16 +503,20 @@ def interference_depth(stock: Stock, tips, axes, owner, moves: int, radius: floa
     axes = np.ascontiguousarray(axes, dtype=np.float64)
     owner = np.ascontiguousarray(owner, dtype=np.int64)
     worst = np.zeros(moves)
-    a1 = min(a1, a0 + float(np.linalg.norm(stock.high - stock.low)) + 1.0)
     if radius <= 0 or a1 <= a0 or not len(tips):
         return worst
+    # Beyond where the axis leaves the stock's box (grown by the radius) there is no material.
+    with np.errstate(divide="ignore", invalid="ignore"):
+        far = np.where(axes > 0, (stock.high + radius - tips) / axes,
+                       np.where(axes < 0, (stock.low - radius - tips) / axes, np.inf))
+    tops = np.ascontiguousarray(np.minimum(a1, far.min(axis=1) + radius))
     along = dominant_axis(axes)
     for grid in stock.grids:
         mine = np.flatnonzero(along == grid.axis)
         if len(mine):
             interference(grid.lo, grid.hi, grid.count, grid.axis, grid.origin, grid.spacing, np.array(grid.shape),
                          np.ascontiguousarray(tips[mine]), np.ascontiguousarray(axes[mine]),
-                         np.ascontiguousarray(owner[mine]), radius, a0, a1, worst)
+                         np.ascontiguousarray(owner[mine]), radius, a0, np.ascontiguousarray(tops[mine]), worst)
     return worst
 
 
