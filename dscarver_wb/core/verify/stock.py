@@ -184,6 +184,7 @@ class StockView:
 
 
 def snapshot(stock: Stock) -> StockView:
+    """What is kept of the stock after a setup (StockView)."""
     return StockView(tuple(g.extremes() for g in stock.grids), stock.spacing, stock.volume())
 
 
