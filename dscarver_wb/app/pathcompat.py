@@ -165,14 +165,13 @@ def set_job_post(job, name: str):
     """Name the Job's post-processor (what FreeCAD's own Post command then runs): `name`, or its
     legacy script where the Job lists only those (FreeCAD main); None when it lists neither."""
     try:
-        choices = job.getEnumerationsOfProperty("PostProcessor") or []
-    except (AttributeError, Exception):
-        choices = []
-    for candidate in (name, f"{name}_legacy"):
-        if candidate in choices or not choices and candidate == name:
-            job.PostProcessor = candidate
-            return candidate
-    return None
+        choices = job.getEnumerationsOfProperty("PostProcessor") or [name]
+    except Exception:      # not an enumeration on this Job: take the name as given
+        choices = [name]
+    chosen = next((c for c in (name, f"{name}_legacy") if c in choices), None)
+    if chosen is not None:
+        job.PostProcessor = chosen
+    return chosen
 
 
 def run_post(job, name: str, filename: str, arguments: str, objects=None):

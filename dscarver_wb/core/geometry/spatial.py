@@ -20,7 +20,8 @@ THREADS = max(1, min(4, os.cpu_count() or 1))
 
 class RayScene:
     """A mesh in an Embree scene. `occluded` answers, for many rays at once, whether the segment
-    origin + t * direction, 0 < t < length, meets the surface."""
+    origin + t * direction, 0 < t < length, meets the surface; `first_hits` where each ray first
+    meets it."""
 
     def __init__(self, mesh: TriMesh):
         self.mesh = mesh
@@ -52,6 +53,20 @@ class RayScene:
             return np.concatenate([run(s) for s in starts])
         with ThreadPoolExecutor(THREADS) as pool:  # Embree releases the GIL while it traces
             return np.concatenate(list(pool.map(run, starts)))
+
+    def first_hits(self, origins: np.ndarray, directions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(distance along the direction, face) of each unbounded ray's first hit; (inf, -1) for
+        a ray that meets nothing."""
+        origins = np.ascontiguousarray(origins, dtype=np.float32).reshape(-1, 3)
+        directions = np.ascontiguousarray(directions, dtype=np.float32).reshape(-1, 3)
+        self.rays_cast += len(origins)
+        distance, face = np.full(len(origins), np.inf), np.full(len(origins), -1, dtype=np.int64)
+        for start in range(0, len(origins), CHUNK):
+            part = slice(start, start + CHUNK)
+            hit = self._scene.run(origins[part], directions[part], output=1)
+            face[part] = np.asarray(hit["primID"])
+            distance[part] = np.where(face[part] != -1, np.asarray(hit["tfar"], dtype=np.float64), np.inf)
+        return distance, face
 
 
 class NearestPoints:

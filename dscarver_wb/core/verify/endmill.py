@@ -26,7 +26,6 @@ from .compiled import njit
 from ..errors import InputError
 
 SHAPES = ("ballend", "bullnose", "flat")
-EMPTY = (1.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -76,10 +75,6 @@ class EndMill:
         r, R = self.corner, self.radius
         low = (R - r) + np.sqrt(np.clip(r * r - (r - a) ** 2, 0.0, None))
         return np.where(a < 0, 0.0, np.where(a < r, low, R))
-
-    def reference_offset(self) -> float:
-        """Axial height of the corner circle's centre (the ball centre of a ball end)."""
-        return self.corner
 
 
 @njit(cache=True)

@@ -44,8 +44,8 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from ..errors import InputError
-from ..finish.scallop import Residual
-from ..geometry.mesh import TriMesh, signed_volume
+from ..finish.scallop import Residual, flat_gap
+from ..geometry.mesh import TriMesh, signed_volume, surface_area
 from ..program.machine import default_machine, parse_machine
 from .endmill import EndMill, line_in_cutter
 from .measurement import surface_samples
@@ -81,7 +81,7 @@ class VerifySettings:
 
 def blade_spacing(radius: float, target: float) -> float:
     """A sixth of the flat iso-scallop gap at the target: 0.094 mm for 0.02 mm with a 4 mm ball."""
-    return 2.0 * math.sqrt(max(2.0 * radius * target - target * target, 1e-12)) / 6.0
+    return flat_gap(radius, target) / 6.0
 
 
 # --- moves to positions in model coordinates
@@ -275,37 +275,21 @@ def stock_thickness(shape: StockShape, points: np.ndarray, normals: np.ndarray) 
                             np.where(normals[:, 2] < 0, (shape.low[2] - points[:, 2]) / normals[:, 2], np.inf))
         inside = (C <= 0) & (points[:, 2] >= shape.low[2]) & (points[:, 2] <= shape.high[2])
         return np.where(inside, np.minimum(side, ends), 0.0)
-    from ..geometry.spatial import NearestPoints
+    from ..geometry.spatial import NearestPoints, RayScene
 
-    from embreex import rtcore_scene
-    from embreex.mesh_construction import TriangleMesh
-
-    scene = rtcore_scene.EmbreeScene()
-    triangles = np.ascontiguousarray(shape.mesh.vertices[shape.mesh.faces], dtype=np.float32)
-    TriangleMesh(scene, triangles)
-    hit = scene.run(points.astype(np.float32), normals.astype(np.float32), output=1)
-    far = np.where(np.asarray(hit["primID"]) != -1, np.asarray(hit["tfar"], dtype=np.float64), 0.0)
+    far, _ = RayScene(shape.mesh).first_hits(points, normals)
     inside = NearestPoints(shape.mesh).inside(points)
-    return np.where(inside, far, 0.0)
+    return np.where(inside & np.isfinite(far), far, 0.0)
 
 
 def part_thickness(part: TriMesh, points: np.ndarray, normals: np.ndarray) -> np.ndarray:
     """How far the part goes on behind each surface point (along -n to its other side; inf where
     nothing is met). A blade reaches at most half of it inside: a cutter at a thin wall's other
     side is not in this side's material, and one deeper than half is caught from the other side."""
-    from embreex import rtcore_scene
-    from embreex.mesh_construction import TriangleMesh
+    from ..geometry.spatial import RayScene
 
-    scene = rtcore_scene.EmbreeScene()
-    triangles = np.ascontiguousarray(part.vertices[part.faces], dtype=np.float32)
-    TriangleMesh(scene, triangles)
-    out = np.empty(len(points))
-    for chunk in np.array_split(np.arange(len(points)), max(1, len(points) // (1 << 18))):
-        hit = scene.run((points[chunk] - 1e-4 * normals[chunk]).astype(np.float32),
-                        (-normals[chunk]).astype(np.float32), output=1)
-        found = np.asarray(hit["primID"]) != -1
-        out[chunk] = np.where(found, np.asarray(hit["tfar"], dtype=np.float64) + 1e-4, np.inf)
-    return out
+    behind, _ = RayScene(part).first_hits(points - 1e-4 * normals, -normals)
+    return behind + 1e-4
 
 
 # --- the whole program set
@@ -572,10 +556,7 @@ def _blades(part: TriMesh, stock_shape: StockShape, fine: list, tools: dict, tar
     """The blades on the part cut by every fine position of every program (see the module doc)."""
     radius = min(t.radius for t in tools.values())
     spacing = settings.sample_spacing or blade_spacing(radius, target)
-    area = float(np.abs(np.linalg.norm(np.cross(part.vertices[part.faces[:, 1]] - part.vertices[part.faces[:, 0]],
-                                                part.vertices[part.faces[:, 2]] - part.vertices[part.faces[:, 0]]),
-                                       axis=1)).sum() / 2.0)
-    spacing = max(spacing, math.sqrt(area / settings.max_samples))
+    spacing = max(spacing, math.sqrt(surface_area(part.vertices, part.faces) / settings.max_samples))
     points, normals = surface_samples(part, spacing)
     thickness = stock_thickness(stock_shape, points, normals)
     depths = np.minimum(radius, 0.5 * part_thickness(part, points, normals))
@@ -593,7 +574,7 @@ def _blades(part: TriMesh, stock_shape: StockShape, fine: list, tools: dict, tar
             reference = positions.tips[mine] + cutter.corner * positions.axes[mine]
             neighbours = min(NEIGHBOURS.get(cutter.shape, OTHER_NEIGHBOURS), len(mine))
             tree = cKDTree(reference)
-            query = points + (cutter.radius if cutter.shape == "ballend" else cutter.corner) * normals
+            query = points + cutter.corner * normals     # the corner centre touching the sample
             for chunk in np.array_split(np.arange(len(points)), max(1, len(points) // 200_000)):
                 _, candidates = tree.query(query[chunk], k=neighbours, distance_upper_bound=2.0 * cutter.radius + 1.0,
                                            workers=2)

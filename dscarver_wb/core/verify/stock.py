@@ -35,14 +35,13 @@ from ..errors import InputError
 from ..geometry.mesh import TriMesh, face_normals, signed_volume, vertex_normals
 from .endmill import line_in_cutter, line_in_cylinder
 
-STOCK_KINDS = ("box", "cylinder", "offset", "mesh")
 DEFAULT_MARGIN = 3.0          # mm around the part, the default box stock
 MAX_LINES = 12_000_000        # over the three grids: the spacing grows to stay within it
 
 
 @dataclass(frozen=True)
 class StockShape:
-    """What the simulation starts from: kind (STOCK_KINDS) and its size: a box [low, high], a
+    """What the simulation starts from: kind (box, cylinder, offset, mesh) and its size: a box [low, high], a
     cylinder (centre x, y, radius, z range), the part grown by `allowance`, or a mesh."""
     kind: str
     low: np.ndarray
@@ -188,10 +187,9 @@ def snapshot(stock: Stock) -> StockView:
     return StockView(tuple(g.extremes() for g in stock.grids), stock.spacing, stock.volume())
 
 
-def make_stock(shape: StockShape, spacing: float, reach: float = 0.0) -> Stock:
+def make_stock(shape: StockShape, spacing: float) -> Stock:
     """The stock model of `shape` at dexel spacing `spacing` (grown while the three grids would
-    need more than MAX_LINES lines); the grids span the stock's box grown by `reach` (the tool
-    may cut outside no material, but its lines must exist to be checked)."""
+    need more than MAX_LINES lines), its grids over the stock's box."""
     low, high = shape.low - 1e-6, shape.high + 1e-6
     size = high - low
     while True:
@@ -252,15 +250,11 @@ def mesh_intervals(mesh: TriMesh, origins: np.ndarray, axis: int, max_crossings:
     """Inside intervals of a closed mesh along +axis from each origin, by the winding number of
     the crossings (an exit lowers it, an entry raises it; inside where it is positive), so a
     self-overlapping surface such as a grown part still reads as one solid."""
-    from embreex import rtcore_scene
-    from embreex.mesh_construction import TriangleMesh
+    from ..geometry.spatial import RayScene
 
-    V, F = mesh.vertices, mesh.faces
-    scene = rtcore_scene.EmbreeScene()
-    triangles = np.ascontiguousarray(V[F], dtype=np.float32)
-    TriangleMesh(scene, triangles)
-    normals = face_normals(V, F)[:, axis]
-    direction = np.zeros((len(origins), 3), dtype=np.float32)
+    scene = RayScene(mesh)
+    normals = face_normals(mesh.vertices, mesh.faces)[:, axis]
+    direction = np.zeros((len(origins), 3))
     direction[:, axis] = 1.0
     t_all = []
     position = origins.astype(np.float64).copy()
@@ -268,14 +262,12 @@ def mesh_intervals(mesh: TriMesh, origins: np.ndarray, axis: int, max_crossings:
     for _ in range(max_crossings):
         if not len(alive):
             break
-        hit = scene.run(position[alive].astype(np.float32), direction[alive], output=1)
-        prim = np.asarray(hit["primID"])
+        distance, prim = scene.first_hits(position[alive], direction[alive])
         found = prim != -1
         alive = alive[found]
         if not len(alive):
             break
-        tfar = np.asarray(hit["tfar"], dtype=np.float64)[found]
-        position[alive, axis] += tfar
+        position[alive, axis] += distance[found]
         t_all.append((alive, position[alive, axis].copy(), -np.sign(normals[prim[found]])))
         position[alive, axis] += 1e-5
     if not t_all:
