@@ -275,6 +275,7 @@ def cmd_carve(args) -> int:
     from .app.carve import carve_document
 
     options = _carve_options(args)
+    options.rest_tools = args.rest_tools
     options.accessibility.update(_analysis_values(args))
     options.setups.update(_setups_values(args))
     return _carve_and_write(args, args.mesh, lambda mesh, listener: carve_document(mesh, options, listener))
@@ -397,7 +398,16 @@ def cmd_measure(args) -> int:
 
     sheet, programs = _sheet_and_programs(args)
     part = _part_of_sheet(args, sheet)
-    summary = check_carve(sheet, programs, part, _planner(args), args.sample_spacing).summary()
+    check = check_carve(sheet, programs, part, _planner(args), args.sample_spacing, tools=args.tools)
+    summary = check.summary()
+    if args.png:
+        from . import pictures
+
+        os.makedirs(args.png, exist_ok=True)
+        suffix = "-T" + "-".join(map(str, args.tools)) if args.tools else ""
+        written = pictures.measurement_figure(check, sheet["model"],
+                                              os.path.join(args.png, f"{_stem(args.sheet)}-residual{suffix}.png"))
+        print(f"wrote {written}", file=sys.stderr)
     if args.json:
         print(json.dumps(summary, indent=2))
         return 0
@@ -460,6 +470,27 @@ def number(low=None, high=None, above=True, unit="", integer=False):
         return value
     parse.__name__ = "number"
     return parse
+
+
+def rest_tools(text):
+    """An argparse type: the rest tools (core.finish.rest.parse_rest_tools)."""
+    from .core.finish.rest import parse_rest_tools
+
+    try:
+        return parse_rest_tools(text)
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(exc.message) from None
+
+
+def tool_numbers(text):
+    """An argparse type: tool numbers, e.g. 1,2."""
+    try:
+        numbers = sorted({int(t) for t in text.split(",") if t.strip()})
+    except ValueError:
+        numbers = []
+    if not numbers or min(numbers) < 1:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a list of tool numbers (e.g. 1 or 1,2)")
+    return numbers
 
 
 LENGTH = number(0.0, unit=" mm")             # a positive length
@@ -578,6 +609,10 @@ def parser() -> argparse.ArgumentParser:
     carve.add_argument("--kinematics", choices=KINEMATICS.keys, default=PROGRAM.kinematics,
                        help="table-tilting A/C machine, or 3-axis with a fixture per tool axis "
                             f"(default {PROGRAM.kinematics})")
+    carve.add_argument("--rest-tools", type=rest_tools, default=[], metavar="D[,D...]",
+                       help="smaller ball ends (mm, largest first; D:FLUTES:SHANK for their flute length and "
+                            "shank) that finish, after each setup's finishing, what the ball leaves above the "
+                            "target, e.g. 2,1; each Job changes tools (T2, T3, ...)")
     add_setups_arguments(carve)
     carve.set_defaults(run=cmd_carve)
     finish = sub.add_parser("finish", help="finish one open surface (a height field along --axis), 3-axis")
@@ -606,6 +641,9 @@ def parser() -> argparse.ArgumentParser:
     measure = sub.add_parser("measure", help="read a carve's programs back and measure them against the "
                              "part: runs, sharp turns, time, simulated scallop, gouge")
     add_sheet_arguments(measure)
+    measure.add_argument("--png", metavar="DIR", help="the residual on the part from six sides")
+    measure.add_argument("--tools", type=tool_numbers, default=None, metavar="N[,N...]",
+                         help="measure only these tools' cuts (e.g. 1: what the finishing alone leaves)")
     measure.add_argument("--sample-spacing", type=LENGTH, default=0.1, metavar="MM",
                          help="one residual sample per MM x MM of surface (default 0.1)")
     measure.add_argument("--json", action="store_true", help="print the summary as JSON")

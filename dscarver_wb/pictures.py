@@ -255,29 +255,45 @@ VIEWS = [("+Z", (0.0, 0.0, 1.0)), ("-Z", (0.0, 0.0, -1.0)), ("+X", (1.0, 0.0, 0.
          ("-X", (-1.0, 0.0, 0.0)), ("+Y", (0.0, 1.0, 0.0)), ("-Y", (0.0, -1.0, 0.0))]
 
 
-def remaining_figure(result, path: str, dpi: int = 100) -> str:
-    """`dscarver verify`: the remaining material on the part (the blades facing each of six
-    views, 0 to 2 x target; gouges are listed in the report)."""
+def six_views_figure(residual, normals: np.ndarray, title: str, label: str, path: str, dpi: int = 100) -> str:
+    """The residual at surface samples (core.finish.scallop.Residual, with the samples' normals)
+    seen from six sides, each view the samples facing it, 0 to 2 x target."""
     from .core.finish.scallop import Residual
 
-    remaining, normals, target = result.remaining, result.sample_normals, result.target
+    target = residual.target
     figure, axes = plt.subplots(2, 3, figsize=(13, 9))
     shown = None
     for ax, (name, view) in zip(axes.ravel(), VIEWS):
         facing = normals @ np.asarray(view) > 0.2
         if facing.any():
-            shown = draw_residual(ax, Residual(remaining.heights[facing], remaining.points[facing], target),
+            shown = draw_residual(ax, Residual(residual.heights[facing], residual.points[facing], target),
                                   np.asarray(view), target, 400)
         ax.set_title(f"seen from {name}", fontsize=9)
         ax.axis("off")
     if shown is not None:
         bar = figure.colorbar(shown, ax=axes.ravel().tolist(), shrink=0.6, orientation="horizontal", pad=0.04)
-        bar.set_label(f"remaining material, mm (target {target:g} mm; beyond 2 x the top colour)")
-    s = result.summary()["remaining"]
-    figure.suptitle(f"remaining material on the part after every program: {100 * s['within_target']:.1f}% within "
-                    f"the target, max {s['max_mm']:.3f} mm", fontsize=11)
+        bar.set_label(f"{label}, mm (target {target:g} mm; beyond 2 x the top colour)")
+    figure.suptitle(title, fontsize=11)
     save_compact(figure, path, dpi)
     return path
+
+
+def remaining_figure(result, path: str, dpi: int = 100) -> str:
+    """`dscarver verify`: the remaining material on the part (the blades facing each of six
+    views, 0 to 2 x target; gouges are listed in the report)."""
+    s = result.summary()["remaining"]
+    return six_views_figure(result.remaining, result.sample_normals,
+                            f"remaining material on the part after every program: {100 * s['within_target']:.1f}% "
+                            f"within the target, max {s['max_mm']:.3f} mm", "remaining material", path, dpi)
+
+
+def measurement_figure(check, model: str, path: str, dpi: int = 100) -> str:
+    """`dscarver measure`: the simulated residual of the programs' cuts on the part."""
+    s = check.summary()
+    tools = ", ".join(f"T{n}" for n in s["tools_measured"]) if s.get("tools_measured") else "every tool"
+    return six_views_figure(check.residual, check.normals,
+                            f"{model}: residual of the cuts of {tools}: {100 * s['within_1.1_target']:.1f}% within "
+                            f"1.1 x target, p99 {s['scallop_p99_mm']:.3f} mm", "residual", path, dpi)
 
 
 def _hillshade(height: np.ndarray, spacing: float) -> np.ndarray:

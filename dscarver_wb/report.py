@@ -130,9 +130,35 @@ def carve(report: dict, out_dir: str, written: list) -> str:
         lines.append(f"  {patch['job']:8s} {patch['name']:28s} {patch['area_mm2']:8.1f} mm^2  "
                      f"{patch['path_length_mm']:8.1f} mm  runs {patch['cutting_runs']}  "
                      f"lifted {patch['lifted_area_mm2']:.1f} mm^2  unmachinable {patch['unmachinable_area_mm2']:.1f} mm^2")
+    if len(report.get("tools", [])) > 1:
+        lines += tools(report["tools"])
     lines.append("  time    " + ", ".join(f"{k[:-2]} {v:.1f} s" for k, v in report["timings_s"].items()))
     lines += [f"  wrote {os.path.join(out_dir, name)}" for name in written]
     return "\n".join(lines)
+
+
+def tools(rows: list) -> list:
+    """Per tool of a carve: what it finishes, its path and its machining time."""
+    return [f"  T{row['tool']:<3d} {row['diameter']:g} mm ball end ({row['kind']}): {plural(row['operations'], 'operation')}, "
+            f"{row['area_mm2']:.1f} mm^2, {row['path_length_mm'] / 1000:.2f} m, {row['time_s'] / 60:.1f} min"
+            for row in rows]
+
+
+def rest(summary: dict, area: float) -> list:
+    """What the rest tools leave: the area above 1.1 x target before and after them, and the
+    regions no tool reaches."""
+    def share(value):
+        return f"{value:.1f} mm^2 ({100 * value / area:.1f}%)" if area > 0 else f"{value:.1f} mm^2"
+
+    lines = [f"  rest finishing: above 1.1 x target after the finishing {share(summary['left_before_mm2'])}, "
+             f"after the rest tools {share(summary['left_after_mm2'])}"]
+    for region in summary["unreached_regions"][:5]:
+        lines.append(f"    no tool {region['area_mm2']:7.1f} mm^2 at {vector(region['centre'], 1)}: {region['reason']}")
+    spots = summary["spots_left"]
+    if spots["count"]:
+        lines.append(f"    and {plural(spots['count'], 'spot')} the rest passes leave above 1.1 x target, "
+                     f"{spots['area_mm2']:.1f} mm^2 of faces")
+    return lines
 
 
 def carve_in_document(part_label: str, setup_count: int, ops: list, jobs: list) -> str:
@@ -149,6 +175,12 @@ def measurement(model: str, summary: dict) -> str:
     for row in summary["programs"]:
         lines.append(f"  {row['program']:28s} {row['segments']:5d} {100 * row['sharp_turns']:5.1f}% "
                      f"{row['path_length_mm'] / 1000:7.2f} {row['time_s']:7.0f} {row['gouge_mm']:9.4f}")
+    if summary.get("tools_measured"):
+        lines.append(f"  only the cuts of tool{'s' if len(summary['tools_measured']) > 1 else ''} "
+                     + ", ".join(f"T{n}" for n in summary["tools_measured"]))
+    if "reachable_share" in summary:
+        lines.append(f"  the area the tools reach ({100 * summary['reachable_share']:.1f}% of the part): "
+                     f"{100 * summary['within_1.1_target_reachable']:.1f}% within 1.1 x target")
     lines.append(f"  whole part: {100 * summary['within_1.1_target']:.1f}% within 1.1 x target, "
                  f"{100 * summary['cut_share']:.1f}% reached; scallop max {summary['scallop_max_mm']:.3f}, "
                  f"mean {summary['scallop_mean_mm']:.4f}, p99 {summary['scallop_p99_mm']:.4f} mm; "
@@ -257,4 +289,6 @@ def unfinished(carved: dict, threshold_percent: float) -> str:
         lines.append(f"    unreached {region['area']:7.1f} mm^2 at {vector(region['centre'], 1)}: {region['reason']}")
     lines.append(f"  above the target: unmachinable {share(carved['unmachinable_area_mm2'])} (the ball does not "
                  f"fit), lifted {share(carved['lifted_area_mm2'])} (material left in folds)")
+    if "rest" in carved:
+        lines += rest(carved["rest"], area)
     return "\n".join(lines)

@@ -443,8 +443,11 @@ def step_carve(out):
     panel.widgets["ScallopHeight"].setProperty("rawValue", 3.0)
     pump(0.1)
     out["message_big_scallop"] = panel.messages.label.text()
+    panel.set_values({"ScallopHeight": 0.1, "RestTools": "4"})
+    pump(0.1)
+    out["message_big_rest_tool"] = panel.messages.label.text()
     panel.set_values({"ScallopHeight": 0.1, "CellCount": 600, "DirectionCount": 300, "OrientationCount": 300,
-                      "Kinematics": "3-Axis"})
+                      "Kinematics": "3-Axis", "RestTools": "2"})
     pump(0.1)
     started = time.time()
     out["ok_enabled"] = click_ok()
@@ -455,6 +458,7 @@ def step_carve(out):
         out["jobs"] = [job.Label for _, job, _ in carving.jobs]
         out["ops"] = [[op.Label for op in ops] for _, _, ops in carving.jobs]
         out["states"] = [list(op.State) for _, _, ops in carving.jobs for op in ops]
+        out["tool_numbers"] = [[int(op.ToolController.ToolNumber) for op in ops] for _, _, ops in carving.jobs]
         out["setups"] = carving.setups.SetupCount
         out["op_machines"] = sorted({json.loads(op.Machine)["name"] for _, _, ops in carving.jobs for op in ops})
         context["carving"] = carving

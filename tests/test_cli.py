@@ -331,3 +331,15 @@ def test_verify_proves_the_carve_on_roughed_stock_and_refuses_it_on_a_whole_bloc
     assert block.returncode == 5, block.stderr
     assert "NOT verified" in block.stdout and "shank in material" in block.stdout and "line " in block.stdout
     assert "Traceback" not in block.stderr
+
+
+@pytest.mark.parametrize("tools, message", [("2,x", "'x' is not a rest tool"),
+                                             ("5", "a 5 mm rest tool is not smaller than the 4 mm ball"),
+                                             ("2,2", "two rest tools have the same diameter")])
+def test_carve_refuses_rest_tools_it_cannot_use_before_any_work(tmp_path, tools, message):
+    model = tmp_path / "tee.stl"
+    run("sample-model", "tee", model)
+    result = run("carve", model, "--rest-tools", tools, "--out", tmp_path / "out")
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert message in result.stderr and "Traceback" not in result.stderr
+    assert not (tmp_path / "out").exists()

@@ -423,3 +423,71 @@ class TestSurfaceInTheJobsFrame(unittest.TestCase):
         self.document.recompute()
         self.assertIn("Invalid", op.State)
         self.assertIn("a 3-axis program in the Job's frame cuts along +Z", op.getStatusString())
+
+
+class TestRestFinish(CarvedBlob):
+    """The same carve with a 2 mm rest tool: rest operations after each Job's finishing, their own
+    tool controller, a tool change in the program, the sheet's tool list."""
+
+    @classmethod
+    def setUpClass(cls):
+        cls.folder = tempfile.mkdtemp(prefix="dscarver-rest-")
+        cls.part = blob(3)
+        cls.carving = carve_document(cls.part, options(rest_tools=[(2.0, None, None)], scallop=0.1))
+        cls.report = write_outputs(cls.carving, cls.folder, "blob.stl")
+        with open(os.path.join(cls.folder, "blob-setups.json")) as handle:
+            cls.sheet = json.load(handle)
+
+    def test_rest_operations_follow_the_finishing_with_their_own_tool(self):
+        from dscarver_wb.app.rest_finish import ObjectRestFinish
+
+        rest_ops = 0
+        for _, job, ops in self.carving.jobs:
+            numbers = [op.ToolController.ToolNumber for op in job.Operations.Group]
+            self.assertEqual(numbers, sorted(numbers))       # finishing (T1) first, then the rest (T2)
+            for op in ops:
+                self.assertEqual(["Up-to-date"], list(op.State), op.Label)
+                if isinstance(op.Proxy, ObjectRestFinish):
+                    rest_ops += 1
+                    self.assertEqual(op.ToolController.ToolNumber, 2)
+                    self.assertAlmostEqual(float(op.ToolController.Tool.Diameter), 2.0)
+                    self.assertGreater(op.PathLength.Value, 0.0)
+        self.assertGreater(rest_ops, 0)
+        self.assertEqual(self.report["rest_operations"], rest_ops)
+        self.assertEqual([t["tool"] for t in self.report["tools"]], [1, 2])
+        rest = self.report["rest"]
+        self.assertLess(rest["left_after_mm2"], 0.5 * rest["left_before_mm2"])
+
+    def test_the_program_changes_tools_and_the_sheet_lists_them(self):
+        self.assertEqual([(t["number"], t["diameter"], t["kind"]) for t in self.sheet["tools"]],
+                         [(1, 4.0, "finishing"), (2, 2.0, "rest")])
+        programs = {}
+        for setup in self.sheet["setups"]:
+            program = self.program(setup)
+            programs[setup["program"]] = program
+            kinds = {p["kind"] for p in setup["patches"]}
+            if "rest" in kinds:
+                # Every T1 move comes before the change to T2; the rest patches name tool 2.
+                used = program.tool[program.tool > 0]
+                self.assertEqual(sorted(set(used.tolist())), [1, 2])
+                self.assertTrue(np.all(np.diff(used) >= 0))
+                self.assertTrue(all(p["tool"] == 2 for p in setup["patches"] if p["kind"] == "rest"))
+        check = measurement.check_carve(self.sheet, programs, self.part, sample_spacing=0.2)
+        summary = check.summary()
+        self.assertLessEqual(summary["gouge_mm"], 0.005)
+        self.assertEqual(sorted({n for row in summary["programs"] for n in row["tools"]}), [1, 2])
+
+    def test_a_rest_finish_with_no_faces_is_an_error_on_the_object(self):
+        from dscarver_wb.app.rest_finish import ObjectRestFinish
+
+        op = next(op for _, _, ops in self.carving.jobs for op in ops if isinstance(op.Proxy, ObjectRestFinish))
+        faces = list(op.RestFaces)
+        try:
+            op.RestFaces = []
+            self.carving.document.recompute()
+            self.assertIn("Invalid", op.State)
+            self.assertIn("RestFaces names no faces", op.getStatusString())
+        finally:
+            op.RestFaces = faces
+            self.carving.document.recompute()
+        self.assertEqual(["Up-to-date"], list(op.State))

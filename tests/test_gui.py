@@ -185,7 +185,12 @@ def test_carve_panel_builds_the_whole_chain(gui):
     out = step(gui, "carve")
     assert out["panel"] == "CarvePanel"
     assert "not smaller than the ball radius" in out["message_big_scallop"]
+    assert "rest tool is not smaller than the 4 mm ball" in out["message_big_rest_tool"]
     assert out["ok_enabled"] and out["carved"]
+    # The 2 mm rest tool: rest operations after each Job's finishing, with their own tool (T2).
+    assert any(2 in numbers for numbers in out["tool_numbers"])
+    for numbers in out["tool_numbers"]:
+        assert numbers == sorted(numbers) and numbers[0] == 1
     assert len(out["jobs"]) >= out["setups"] >= 1
     assert all(state == ["Up-to-date"] for state in out["states"])
     # Names say whose they are: the document already holds another decomposition.

@@ -46,7 +46,7 @@ def canonical_moves(program: Path, folder: Path):
     interpreter alone does not have) are given as subroutines that do nothing: the interpreter
     applies no kinematics either way, so its canonical positions are the program's numbers."""
     table = folder / "tool.tbl"
-    table.write_text("T1 P1 Z0 D4\n")
+    table.write_text("T1 P1 Z0 D4\nT2 P2 Z0 D2\nT3 P3 Z0 D1\n")
     for name in ("kins_on", "kins_off"):
         (folder / f"{name}.ngc").write_text(f"o<{name}> sub\no<{name}> endsub\nM2\n")
     ini = folder / "rs274.ini"
@@ -278,3 +278,49 @@ def test_verify_moves_the_tool_where_linuxcncs_interpreter_does_and_proves_the_p
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr
     summary = json.loads(done.stdout)
     assert summary["ok"] and summary["gouge"]["max_mm"] < 0.005
+
+
+@pytest.mark.slow
+def test_rest_tools_change_in_the_program_the_controller_reads_and_measure_sweeps_each_ball(tmp_path):
+    """Carved with rest tools 2 and 1 mm for the trunnion: LinuxCNC's interpreter loads T1, T2, T3
+    in that order in every program (the post's own tool changes), every feed move of a tool after
+    its change; `dscarver measure` sweeps each tool with its own ball (no gouge), and `dscarver
+    verify` runs every tool on the part grown by 0.3 mm with no rapid through material and no
+    gouge."""
+    part = tmp_path / "blob.stl"
+    meshio.write_mesh(part, blob(4))
+    out = tmp_path / "rest"
+    done = subprocess.run(DSCARVER + ["carve", str(part), *QUICK, "--machine", "linuxcnc-xyzac-trt",
+                                      "--rest-tools", "2,1", "--out", str(out)], capture_output=True, text=True,
+                          timeout=900)
+    assert done.returncode == 0, done.stderr
+    assert "T2   2 mm ball end (rest)" in done.stdout and "T3   1 mm ball end (rest)" in done.stdout
+    sheet = json.loads((out / "blob-setups.json").read_text())
+    assert [(t["number"], t["diameter"], t["kind"]) for t in sheet["tools"]] == \
+        [(1, 4.0, "finishing"), (2, 2.0, "rest"), (3, 1.0, "rest")]
+    assert sheet["rest"]["left_after_mm2"] < sheet["rest"]["left_before_mm2"]
+    table = tmp_path / "tool.tbl"
+    for setup in sheet["setups"]:
+        canon = canonical_moves(out / setup["program"], tmp_path)
+        assert len(canon[1]) > 0
+        text = (tmp_path / (Path(setup["program"]).stem + ".canon")).read_text()
+        changes = [int(n) for n in re.findall(r"CHANGE_TOOL\((\d+)\)", text)]
+        used = sorted({p["tool"] for p in setup["patches"]})
+        assert changes == used and used[0] == 1          # finishing first, then each rest tool once
+    assert "T3" in table.read_text()
+    done = subprocess.run(DSCARVER + ["measure", str(out / "blob-setups.json"), str(part), "--json"],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    summary = json.loads(done.stdout)
+    assert summary["gouge_mm"] <= 0.005
+    assert sorted({n for row in summary["programs"] for n in row["tools"]}) == [1, 2, 3]
+    done = subprocess.run(DSCARVER + ["measure", str(out / "blob-setups.json"), str(part), "--tools", "1", "--json"],
+                          capture_output=True, text=True, timeout=600)
+    alone = json.loads(done.stdout)         # the finishing tool's cuts alone
+    assert alone["tools_measured"] == [1] and all(row["tools"] == [1] for row in alone["programs"])
+    assert alone["within_1.1_target_reachable"] < summary["within_1.1_target_reachable"]
+    done = subprocess.run(DSCARVER + ["verify", str(out / "blob-setups.json"), str(part), "--stock", "offset:0.3",
+                                      "--dexel-spacing", "0.15", "--json"], capture_output=True, text=True, timeout=900)
+    summary = json.loads(done.stdout)
+    assert all(p["rapids_through_material"]["moves"] == 0 for p in summary["programs"])
+    assert summary["gouge"]["max_mm"] < 0.005

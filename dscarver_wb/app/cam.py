@@ -155,13 +155,15 @@ def table_sequence(decomposition, patches: list, machine) -> list:
     return out
 
 
-def carve_jobs(document, setups_obj, controller_factory, kinematics: str, machine=None, **op_values) -> list:
+def carve_jobs(document, setups_obj, controller_factory, kinematics: str, machine=None, more_controllers=None,
+               **op_values) -> list:
     """One Job per plan with one finishing operation per patch; `controller_factory(job_name)` makes
     each new Job's tool controller; `machine` (core.program.machine.MachineDefinition, default the
     generic one of `kinematics`) chooses each patch's table solution and the programs' output. A
     Job made earlier for the same Setups object and plan is reused (with its ball-end tool
-    controller of the analysed diameter) and patches it already finishes are skipped. Returns
-    [(JobPlan, job, [new ops])]."""
+    controller of the analysed diameter) and patches it already finishes are skipped;
+    `more_controllers(job)` adds further tool controllers to each Job before any operation
+    exists (adding one recomputes the document). Returns [(JobPlan, job, [new ops])]."""
     from ..core.program.machine import default_machine
 
     machine = machine or default_machine(kinematics, "linuxcnc")
@@ -185,12 +187,14 @@ def carve_jobs(document, setups_obj, controller_factory, kinematics: str, machin
             mark_job(job, setups_obj, plan.name, kinematics)
         elif controller.Name not in [tc.Name for tc in job.Tools.Group]:
             job.Proxy.addToolController(controller)
+        if more_controllers is not None:
+            more_controllers(job)
         jobs.append((plan, job, controller))
     built = []
     for plan, job, controller in jobs:
         done = {op.Patch for op in job.Operations.Group
-                if getattr(op, "Setups", None) is not None and op.Setups.Name == setups_obj.Name
-                and getattr(op, "Surface", None) is None}
+                if kind(op) == "FermatFinish" and op.Setups is not None and op.Setups.Name == setups_obj.Name
+                and op.Surface is None}
         ops = []
         todo = [k for k in plan.patches if k + 1 not in done]
         positions = table_sequence(decomposition, todo, machine) if machine.rotary else [(False, 0)] * len(todo)

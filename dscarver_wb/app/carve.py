@@ -28,12 +28,14 @@ from ..core.access.cutter import Cutter
 from ..core.choices import KINEMATICS, PATTERNS
 from ..core.errors import DSCarverError, InputError
 from ..core.finish.finishing import FinishSettings
+from ..core.finish.rest import rest_cutters
 from ..core.geometry.mesh import mesh_digest
 from ..core.program.settings import ProgramSettings
 from ..core.setups.kinematics import setup_frame
 from ..results import (ResultFolder, WriteError, disk_full, folder_size, full_disk_error, nearly_full, sync_file,
                        write_text)
 from . import accessibility, cam, fermat_finish, progress, setups
+from .rest import RestControllers, add_rest_operations
 from .partmesh import mesh_to_feature
 from .pathcompat import set_job_post
 
@@ -59,6 +61,8 @@ class CarveOptions:
     spindle: float = _PROGRAM.spindle
     machine: object = None                  # core.program.machine.MachineDefinition; None: the
                                             # generic one of kinematics and post
+    rest_tools: list = field(default_factory=list)      # [(diameter, flutes | None, shank | None)],
+                                            # core.finish.rest.parse_rest_tools; largest first
     accessibility: dict = field(default_factory=dict)   # extra Accessibility properties
     setups: dict = field(default_factory=dict)          # extra Setups properties
     finish: dict = field(default_factory=dict)          # extra Fermat Finish properties
@@ -67,7 +71,7 @@ class CarveOptions:
         """The InputError these options would fail with (the panel asks as the user types)."""
         self.program()
         PATTERNS.find(self.pattern)
-        self.cutter()
+        rest_cutters(self.rest_tools, self.cutter())
 
     def program(self) -> ProgramSettings:
         return ProgramSettings(feed=self.feed, spindle=self.spindle, post=self.post, kinematics=self.kinematics)
@@ -133,6 +137,7 @@ class Carving:
     model: str
     timings: dict
     digest: str = ""            # core.geometry.mesh.mesh_digest of the part as carved
+    rest: object = None         # app.rest.RestOutcome when rest tools were asked
 
 
 def carve_document(mesh, options: CarveOptions, listener=None, name: str = "DSCarver") -> Carving:
@@ -170,17 +175,25 @@ def carve_part(document, part, options: CarveOptions, listener=None, model: str 
         recompute(document, [analysis, decomposition], listener)
         timings["accessibility_s"] = sum(analysis.Proxy.result(analysis).timings.values())
         timings["setups_s"] = time.perf_counter() - started - timings["accessibility_s"]
+        cutters = rest_cutters(options.rest_tools, analysis.Proxy.result(analysis).cutter)
+        controllers = RestControllers(document, cutters, options)
         jobs = cam.carve_jobs(document, decomposition, controller_factory(document, options),
-                              options.kinematics, machine, **options.op_values())
+                              options.kinematics, machine, more_controllers=controllers, **options.op_values())
         started = time.perf_counter()
         recompute(document, [op for _, _, ops in jobs for op in ops], listener)
         timings["toolpaths_s"] = time.perf_counter() - started
+        rest = None
+        if cutters:
+            rest = add_rest_operations(document, decomposition, jobs, cutters, controllers, recompute, listener,
+                                       Kinematics=KINEMATICS.prop(options.kinematics), Machine=machine.to_json(),
+                                       **options.op_values())
+            timings["rest_s"] = rest.timings["rest_s"]
     except Exception:
         remove_added(document, before)
         if part.ViewObject is not None:
             part.ViewObject.Visibility = True
         raise
-    return Carving(document, part, analysis, decomposition, jobs, options, model or part.Label, timings)
+    return Carving(document, part, analysis, decomposition, jobs, options, model or part.Label, timings, rest=rest)
 
 
 def remove_added(document, before: set) -> None:
@@ -273,10 +286,16 @@ def setup_sheet(carving: Carving, names: ResultNames, scale_to: float | None = N
     if holder["holder_diameter"] > 0 and holder["stickout"] > 0:
         tool.update(holder)     # what `dscarver verify` holds against the stock
     number = int(getattr(ops[0].ToolController, "ToolNumber", 1)) if ops else 1
+    tools = [{"number": number, **tool, "kind": "finishing"}]
+    for entry in (carving.rest.tools if carving.rest is not None else []):
+        cutter = entry["cutter"]
+        tools.append({"number": entry["number"], "shape": "ballend", "diameter": float(cutter.diameter),
+                      "flute_length": float(cutter.flute_length), "shank_diameter": float(cutter.shank_diameter),
+                      **({k: v for k, v in tool.items() if k in holder}), "kind": "rest"})
     sheet = {"format": SHEET_FORMAT, "units": "mm", "model": os.path.basename(names.model_file),
              "model_sha256": carving.digest, "scale_to": scale_to,
              "kinematics": machine.kinematics, "output": machine.output, "machine": machine.as_dict(),
-             "tool": tool, "tools": [{"number": number, **tool}],
+             "tool": tool, "tools": tools,
              "scallop_height": float(o.scallop), "setups": []}
     for k, (plan, job, ops) in enumerate(carving.jobs):
         patches = []
@@ -285,7 +304,8 @@ def setup_sheet(carving: Carving, names: ResultNames, scale_to: float | None = N
             patches.append({"name": op.Label, "tool_axis": [float(v) for v in report["axis"]],
                             "a": float(op.AAngle.Value), "c": float(op.CAngle.Value),
                             "faces": int(report["faces"]), "area_mm2": float(report["area_mm2"]),
-                            "tool": int(getattr(op.ToolController, "ToolNumber", number)), "kind": "finishing"})
+                            "tool": int(getattr(op.ToolController, "ToolNumber", number)),
+                            "kind": report.get("kind", "finishing")})
         sheet["setups"].append({"name": plan.name, "program": names.program(k),
                                 "fixture": {"rotation": _matrix(plan.rotation),
                                             "translation": [float(v) for v in plan.translation]},
@@ -295,7 +315,49 @@ def setup_sheet(carving: Carving, names: ResultNames, scale_to: float | None = N
         sheet["unassigned_area_mm2"] = float(carving.setups.UnfinishedArea.Value)
     else:
         sheet["inaccessible_area_mm2"] = 0.0
+    if carving.rest is not None:
+        sheet["rest"] = rest_summary(carving.rest)
     return sheet
+
+
+def rest_summary(rest, triangles: bool = True) -> dict:
+    """The rest finishing's areas (setup sheet and report): above 1.1 x target before and after
+    the rest tools, by reason; the regions no tool reaches (with their triangles in the sheet, so
+    `dscarver measure` can tell the area the tools reach), and the spots the rest passes left."""
+    unreachable = [r for r in rest.unreached if r["unreachable"]]
+    spots = [r for r in rest.unreached if not r["unreachable"]]
+    by_reason = {}
+    for r in rest.unreached:
+        by_reason[r["reason"]] = by_reason.get(r["reason"], 0.0) + r["area_mm2"]
+    return {"left_before_mm2": rest.left_before_mm2, "left_after_mm2": rest.left_after_mm2,
+            "left_by_reason_mm2": by_reason,
+            "unreached_area_mm2": float(sum(r["area_mm2"] for r in unreachable)),
+            "unreached_regions": [r if triangles else {k: v for k, v in r.items() if k != "triangles"}
+                                  for r in unreachable],
+            "spots_left": {"count": len(spots), "area_mm2": float(sum(r["area_mm2"] for r in spots)),
+                           "largest": spots[:5]},
+            "failed_operations": rest.failed}
+
+
+def tool_table(carving: Carving) -> list:
+    """Per tool of the programs: what it finishes (area, path length, machining time under the
+    default planner) in every Job."""
+    from ..core.verify.measurement import path_time
+
+    rows = {}
+    for _, _, ops in carving.jobs:
+        for op in ops:
+            report = json.loads(op.Report)
+            number = int(getattr(op.ToolController, "ToolNumber", 1))
+            row = rows.setdefault(number, {"tool": number, "kind": report.get("kind", "finishing"),
+                                           "diameter": float(op.ToolController.Tool.Diameter), "operations": 0,
+                                           "area_mm2": 0.0, "path_length_mm": 0.0, "time_s": 0.0})
+            row["operations"] += 1
+            row["area_mm2"] += float(report["area_mm2"])
+            row["path_length_mm"] += float(report["path_length_mm"])
+            path = getattr(op.Proxy, "path", None)
+            row["time_s"] += path_time(path) if path is not None and path.locations.count else 0.0
+    return [rows[k] for k in sorted(rows)]
 
 
 def write_outputs(carving: Carving, folder, model_file: str, listener=None, scale_to: float | None = None) -> dict:
@@ -346,23 +408,32 @@ def _write_staged(carving: Carving, stage: str, names: ResultNames, listener, sc
     for plan, job, ops in carving.jobs:
         for op in ops:
             r = json.loads(op.Report)
-            patches.append({"name": op.Label, "job": plan.name, "path_length_mm": r["path_length_mm"],
+            patches.append({"name": op.Label, "job": plan.name, "kind": r.get("kind", "finishing"),
+                            "tool": int(getattr(op.ToolController, "ToolNumber", 1)),
+                            "path_length_mm": r["path_length_mm"],
                             "cutting_runs": r["cutting_runs"], "points": r["points"],
                             "area_mm2": r["area_mm2"], "unmachinable_area_mm2": r["unmachinable_area_mm2"],
                             "lifted_area_mm2": r["lifted_area_mm2"], "max_lift_mm": r["max_lift_mm"],
                             "gap_range_mm": r["gap_range_mm"], "timings_s": r["timings"]})
+    finishing = [p for p in patches if p["kind"] == "finishing"]
+    # The areas the finishing ball leaves are the finishing operations'; the rest section says
+    # what the rest tools leave.
     report = {"format": "dscarver-report/1", "model": os.path.basename(names.model_file),
-              "setups": len(carving.jobs), "patches": len(patches),
+              "setups": len(carving.jobs), "patches": len(finishing),
+              "rest_operations": len(patches) - len(finishing),
               "cutting_runs": sum(p["cutting_runs"] for p in patches),
               "path_length_mm": sum(p["path_length_mm"] for p in patches),
-              "unmachinable_area_mm2": sum(p["unmachinable_area_mm2"] for p in patches),
-              "lifted_area_mm2": sum(p["lifted_area_mm2"] for p in patches),
+              "unmachinable_area_mm2": sum(p["unmachinable_area_mm2"] for p in finishing),
+              "lifted_area_mm2": sum(p["lifted_area_mm2"] for p in finishing),
               "inaccessible_area_mm2": sheet["inaccessible_area_mm2"],
               "unassigned_area_mm2": sheet.get("unassigned_area_mm2", 0.0),
               "area_mm2": unfinished_base_area(carving),
               "inaccessible_regions": inaccessible_regions(carving),
               "timings_s": {**carving.timings, "post_s": post_time},
+              "tools": tool_table(carving),
               "programs": names.programs, "patch_list": patches}
+    if carving.rest is not None:
+        report["rest"] = rest_summary(carving.rest, triangles=False)
     write_text(os.path.join(stage, names.report), json.dumps(report, indent=2))
     carving.document.saveAs(os.path.join(stage, names.document))
     check_document(os.path.join(stage, names.document), [op for _, _, ops in carving.jobs for op in ops])

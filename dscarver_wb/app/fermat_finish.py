@@ -278,8 +278,8 @@ class ObjectFermatFinish(PathOp.ObjectOp):
         plan = self.plan(obj)
         cutter = self.cutter(obj)
         self._check_tool(obj, cutter)
-        result = finish_surface(plan.surface, plan.axis, cutter, self.settings(obj, plan.M), part=plan.part,
-                                progress=lambda stage, fraction: progress.report(f"{obj.Label}: {stage}", fraction))
+        result = self.compute(obj, plan, cutter,
+                              lambda stage, fraction: progress.report(f"{obj.Label}: {stage}", fraction))
         entry = plan.to_program(result.locations.tips[:1])[0]
         clearance, safe = obj.ClearanceHeight.Value, obj.SafeHeight.Value
         if clearance < plan.clear_height:
@@ -297,6 +297,15 @@ class ObjectFermatFinish(PathOp.ObjectOp):
         # A/C words) and where the Job's model lies.
         self.frame = (plan.rotation, plan.translation)
         self._store(obj, result, plan)
+
+    def title(self, obj) -> str:
+        """What the program's comment calls this operation."""
+        return PATTERNS.find(obj.Pattern).noun.lower()
+
+    def compute(self, obj, plan: FinishPlan, cutter, report):
+        """The one core call: the path of the plan's surface."""
+        return finish_surface(plan.surface, plan.axis, cutter, self.settings(obj, plan.M), part=plan.part,
+                              progress=report)
 
     def _check_tool(self, obj, cutter):
         if not obj.Surface and obj.Setups is not None:
@@ -317,7 +326,7 @@ class ObjectFermatFinish(PathOp.ObjectOp):
         if obj.FirstInProgram:
             for line in program_header(obj, machine):
                 add(Path.Command(f"({line})"))
-        add(Path.Command(f"(DSCarver {PATTERNS.find(obj.Pattern).noun.lower()}: scallop "
+        add(Path.Command(f"(DSCarver {self.title(obj)}: scallop "
                          f"{obj.ScallopHeight.Value:g} mm, {result.length:.1f} mm, {count} cutting "
                          f"run{'s' if count > 1 else ''})"))
         if machine.post == "linuxcnc":     # blending within a tenth of the scallop target

@@ -48,6 +48,8 @@ def widget_value(widget):
         return widget.currentText()
     if k == "QCheckBox":
         return widget.isChecked()
+    if k == "QLineEdit":
+        return widget.text()
     return widget.value()
 
 
@@ -65,6 +67,8 @@ def set_widget(widget, value) -> None:
         widget.setCurrentIndex(max(0, widget.findText(str(value))))
     elif k == "QCheckBox":
         widget.setChecked(bool(value))
+    elif k == "QLineEdit":
+        widget.setText(str(value))
     else:
         widget.setValue(value)
 
@@ -77,6 +81,8 @@ def on_change(widget, callback) -> None:
         widget.currentIndexChanged.connect(callback)
     elif k == "QCheckBox":
         widget.toggled.connect(callback)
+    elif k == "QLineEdit":
+        widget.textChanged.connect(callback)
     else:
         widget.valueChanged.connect(callback)
 
@@ -341,7 +347,7 @@ class CarvePanel(FormPanel):
     Setups objects and one Job per setup with its tool controller and finishing operations."""
 
     UI = "carve.ui"
-    NAMES = ("CutterDiameter", "FluteLength", "ShankDiameter", "ScallopHeight", "Feed", "Spindle",
+    NAMES = ("CutterDiameter", "FluteLength", "ShankDiameter", "RestTools", "ScallopHeight", "Feed", "Spindle",
              "Pattern", "Kinematics", "Solver", "CellCount", "DirectionCount", "OrientationCount", "Machine")
     GENERIC = QT_TRANSLATE_NOOP("DSCarver", "(generic: the kinematics above)")
 
@@ -358,7 +364,8 @@ class CarvePanel(FormPanel):
         fill(self.widgets["Machine"], [translate("DSCarver", self.GENERIC)] + machine_names([resource("machines")]))
         o, access, setups = CarveOptions(), AccessibilitySettings(), DecompositionSettings()
         self.set_values({"CutterDiameter": o.cutter_diameter, "FluteLength": o.flute_length or 0.0,
-                         "ShankDiameter": o.shank_diameter or 0.0, "ScallopHeight": o.scallop, "Feed": o.feed,
+                         "ShankDiameter": o.shank_diameter or 0.0, "RestTools": "",
+                         "ScallopHeight": o.scallop, "Feed": o.feed,
                          "Spindle": o.spindle, "Pattern": PATTERNS.label(o.pattern),
                          "Kinematics": KINEMATICS.prop(o.kinematics), "Solver": SOLVERS.prop(setups.solver),
                          "CellCount": access.cell_count, "DirectionCount": access.direction_count,
@@ -367,13 +374,15 @@ class CarvePanel(FormPanel):
 
     def options(self):
         from ..app.carve import CarveOptions
+        from ..core.finish.rest import parse_rest_tools
+
         v = self.values()
         chosen = self.widgets["Machine"].currentIndex()
         machine = find_machine(v["Machine"], [resource("machines")]) if chosen > 0 else None
         return CarveOptions(machine=machine, cutter_diameter=v["CutterDiameter"], flute_length=v["FluteLength"] or None,
                             shank_diameter=v["ShankDiameter"] or None, scallop=v["ScallopHeight"],
                             pattern=PATTERNS.key(v["Pattern"]), kinematics=KINEMATICS.key(v["Kinematics"]),
-                            feed=v["Feed"], spindle=v["Spindle"],
+                            feed=v["Feed"], spindle=v["Spindle"], rest_tools=parse_rest_tools(v["RestTools"]),
                             accessibility={"CellCount": v["CellCount"], "DirectionCount": v["DirectionCount"],
                                            "OrientationCount": v["OrientationCount"]},
                             setups={"Solver": v["Solver"]})

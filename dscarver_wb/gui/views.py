@@ -55,8 +55,8 @@ def _tool_controller(obj):
     tool_controller_gui()(obj.ViewObject)
 
 
-_ATTACH = {"Accessibility": _accessibility, "Setups": _setups, "FermatFinish": _finish, "Job": _job,
-           "ToolController": _tool_controller}
+_ATTACH = {"Accessibility": _accessibility, "Setups": _setups, "FermatFinish": _finish, "RestFinish": _finish,
+           "Job": _job, "ToolController": _tool_controller}
 
 
 class DocumentObserver:

@@ -182,10 +182,11 @@ def _refine_patch(V, F, edge: float):
 
 
 def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSettings = FinishSettings(),
-                   part: TriMesh | None = None, progress=None) -> FinishingPath:
+                   part: TriMesh | None = None, progress=None, queries=None) -> FinishingPath:
     """The finishing path of `surface` (an open, connected patch) along the tool axis in the
     settings' pattern: one continuous iso-scallop Fermat spiral, or zigzag or contour-parallel
-    runs; locations are checked against `part` (the whole part; the surface itself by default)."""
+    runs; locations are checked against `part` (the whole part; the surface itself by default),
+    through `queries` = (NearestPoints, RayScene) of it when the caller already built them."""
     clock = Stopwatch()
     timings, lap = clock.timings, clock.lap
 
@@ -251,9 +252,8 @@ def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSetti
     run_ids = np.repeat(np.arange(len(pieces)), [len(p) for p in pieces])
     contacts, contact_normals = project(np.vstack(pieces))
     part = part if part is not None else surface
-    near = NearestPoints(part)
-    locations = locate(contacts, contact_normals, axis, cutter, near, RayScene(part),
-                       runs=run_ids)
+    near, scene = queries or (NearestPoints(part), RayScene(part))
+    locations = locate(contacts, contact_normals, axis, cutter, near, scene, runs=run_ids)
     corridor = max(b.radius for b in cutter.bodies()) + RETRACT_MARGIN
     ends = locations.run_slices()
     link_heights = [links.traverse_height(part.vertices, axis, locations.tips[a.stop - 1],

@@ -132,3 +132,14 @@ def residual_of_runs(points, normals, runs, radius: float, target: float, neighb
     disc = radius ** 2 - np.einsum("ijk,ijk->ij", d, d) + along ** 2
     low = np.where(disc >= 0, along - np.sqrt(np.maximum(disc, 0.0)), NO_CUT)
     return Residual(low.min(axis=1), points, target)
+
+
+def residual_of_tools(points, normals, sweeps, target: float) -> Residual:
+    """The residual left by several balls: `sweeps` = [(runs of centres, radius)], each swept
+    with its own radius; per sample the lowest of their residuals."""
+    heights = np.full(len(points), NO_CUT)
+    for runs, radius in sweeps:
+        runs = [r for r in runs if len(r)]
+        if runs:
+            heights = np.minimum(heights, residual_of_runs(points, normals, runs, radius, target).heights)
+    return Residual(heights, np.asarray(points, dtype=np.float64), target)

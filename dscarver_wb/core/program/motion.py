@@ -53,7 +53,8 @@ def finishing_moves(runs, link_heights, clearance: float, safe: float, table=Non
     straight to ClearanceHeight over the entry, X, Y and Z at once (a controller with TCP needs
     all three); otherwise it rises to ClearanceHeight first and then crosses. `entry_heights[k]`,
     where given, is the lowest a rapid descent over run k's entry may end (the ball a stated
-    margin from the part); the plunge at feed goes on from there."""
+    margin from the part); the plunge at feed goes on from there. A retraction leaves the cut at
+    the plunge feed for `approach` before it rises at rapid."""
     moves = [] if over_entry else [Move(RAPID, z=float(clearance))]
     if table is not None:
         moves.append(Move(RAPID, a=round(float(table[0]), 4), c=round(float(table[1]), 4)))
@@ -65,8 +66,12 @@ def finishing_moves(runs, link_heights, clearance: float, safe: float, table=Non
             moves += first + [Move(RAPID, z=min(float(clearance), max(float(safe), floor)))]
         else:
             traverse = min(clearance, max(safe, float(link_heights[k - 1]) + approach, floor))
-            moves += [Move(RAPID, z=traverse), Move(RAPID, x=x0, y=y0),
-                      Move(RAPID, z=min(traverse, max(z0 + approach, floor)))]
+            # Out of the cut at feed: material can stand over the end of a run (a crease the
+            # ball was cut sideways into), which a rapid would go through.
+            out = float(runs[k - 1][-1, 2]) + approach
+            leave = [Move(PLUNGE, z=out)] if out < traverse else []
+            moves += leave + [Move(RAPID, z=traverse), Move(RAPID, x=x0, y=y0),
+                              Move(RAPID, z=min(traverse, max(z0 + approach, floor)))]
         moves.append(Move(PLUNGE, z=z0))
         moves += [Move(CUT, x=x, y=y, z=z) for x, y, z in np.asarray(run[1:], dtype=float).tolist()]
     moves.append(Move(PLUNGE, z=max(safe, float(runs[-1][-1, 2]) + approach)))

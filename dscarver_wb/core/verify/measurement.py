@@ -27,7 +27,8 @@ from ..access.cells import random_surface_points
 from ..access.directions import perpendicular_frames
 from ..choices import PATTERNS
 from ..finish.pathrefine import arc_lengths
-from ..finish.scallop import Residual, densify, residual_of_runs
+from ..errors import InputError
+from ..finish.scallop import Residual, densify, residual_of_runs, residual_of_tools
 from ..geometry.mesh import TriMesh, barycentric_points, face_areas, face_normals, vertex_normals
 from ..geometry.spatial import NearestPoints
 from ..setups.kinematics import rotary_matrix, rotation_to_z
@@ -230,11 +231,13 @@ def _radius(path) -> float:
     return float(np.linalg.norm(path.locations.centres[0] - path.locations.tips[0]))
 
 
-def program_runs(program, rotation, translation, radius: float, machine=None):
+def program_runs(program, rotation, translation, radius, machine=None, tools: list | None = None):
     """Ball centres of a program's cutting runs in model coordinates, from its setup's fixture
     (setup sheet: q = rotation m + translation), the A/C words in force (none: 0) and the
     machine's output mode (core.program.machine; default the generic one: machine coordinates,
-    zero pivot); and each run's tool axis in model coordinates."""
+    zero pivot); and each run's tool axis in model coordinates. `radius`: the ball radius, or
+    tool number -> radius for a program that changes tools (M6); `tools`, when a list is given,
+    gets each run's tool number."""
     from ..program.machine import default_machine
 
     machine = machine or default_machine("xyzac-trt", "linuxcnc")
@@ -242,20 +245,33 @@ def program_runs(program, rotation, translation, radius: float, machine=None):
     runs, axes = [], []
     for (first, _), tips in zip(program.run_moves(), program.cutting_runs()):
         a, c = np.nan_to_num(program.end[first, [3, 5]])
+        number = int(program.tool[first]) if program.tool is not None else 0
+        if isinstance(radius, dict):
+            if number not in radius:
+                number = min(radius) if number == 0 else number
+            if number not in radius:
+                raise InputError(f"the program cuts with tool {number}, which the setup sheet does not describe",
+                                 None, "measure the programs with the setup sheet they were made with")
+            r = radius[number]
+        else:
+            r = radius
         table_axis = rotary_matrix(a, c).T @ [0.0, 0.0, 1.0]
         q = machine.program_to_table(tips, a, c)
-        runs.append((q + radius * table_axis - translation) @ rotation)
+        runs.append((q + r * table_axis - translation) @ rotation)
         axes.append(rotation.T @ table_axis)
+        if tools is not None:
+            tools.append(number)
     return runs, axes
 
 
 def program_figures(program, runs, axes, part: NearestPoints, radius: float, machine: Machine = Machine(),
                     sharp_count: int = SHARP_SAMPLES) -> dict:
     """What is measured of one program from its runs alone (program_runs): cutting runs, sharp
-    turns, cutting length, planner time and the gouge against the part."""
+    turns, cutting length, planner time and the gouge against the part (None: not measured here)."""
     return {"segments": len(runs), "sharp_turns": sharp_turns(runs, axes, sharp_count).share if runs else 0.0,
             "path_length_mm": float(sum(arc_lengths(r)[-1] for r in runs)),
-            "time_s": program_time(program, machine), "gouge_mm": gouge(runs, part, radius) if runs else 0.0}
+            "time_s": program_time(program, machine),
+            "gouge_mm": gouge(runs, part, radius) if runs and part is not None else 0.0}
 
 
 def measure_program(program, rotation, translation, surface: TriMesh, part: TriMesh, radius: float,
@@ -331,10 +347,21 @@ class CarveCheck:
     programs: list          # [{"program", "segments", "sharp_turns", "path_length_mm", "time_s"}]
     residual: Residual      # over the whole part, every program's runs together
     gouge_mm: float
+    reachable: np.ndarray | None = None     # per sample: outside the regions no tool reaches (rest)
+    tools: list | None = None               # the tools measured (None: all)
+    normals: np.ndarray | None = None       # (k, 3) the samples' normals
 
     def summary(self) -> dict:
         stats = self.residual.stats()
+        extra = {}
+        if self.reachable is not None:
+            inside = self.reachable
+            extra = {"reachable_share": float(inside.mean()) if len(inside) else 0.0,
+                     "within_1.1_target_reachable": float(np.mean(self.residual.heights[inside]
+                                                                  <= 1.1 * self.residual.target))
+                     if inside.any() else 0.0}
         return {"programs": self.programs, "time_s": float(sum(p["time_s"] for p in self.programs)),
+                "tools_measured": self.tools, **extra,
                 "segments": int(sum(p["segments"] for p in self.programs)),
                 "within_1.1_target": stats.get("within_1.1_target", 0.0), "cut_share": stats["cut_share"],
                 "scallop_max_mm": stats.get("max", np.nan), "scallop_mean_mm": stats.get("mean", np.nan),
@@ -343,24 +370,54 @@ class CarveCheck:
 
 
 def check_carve(sheet: dict, programs: dict, part: TriMesh, machine: Machine = Machine(),
-                sample_spacing: float = 0.1, sharp_count: int = SHARP_SAMPLES, seed: int = 0) -> CarveCheck:
+                sample_spacing: float = 0.1, sharp_count: int = SHARP_SAMPLES, seed: int = 0,
+                tools: list | None = None) -> CarveCheck:
     """Measure the programs of a setup sheet (app.carve's dscarver-setup-sheet/1 or /2; `programs`:
-    file name -> parsed program) against the part in the sheet's model coordinates."""
+    file name -> parsed program) against the part in the sheet's model coordinates: each tool
+    swept with its own ball (only the tool numbers `tools`, when given: e.g. [1], what the
+    finishing alone leaves). With rest tools the sheet's regions no tool reaches tell the share
+    of the area the tools reach that is within the target."""
     from ..program.machine import default_machine, parse_machine
 
-    radius = float(sheet["tool"]["diameter"]) / 2.0
+    radii = {int(t.get("number", 1)): float(t["diameter"]) / 2.0
+             for t in (sheet.get("tools") or [{"number": 1, **sheet["tool"]}])}
     target = float(sheet["scallop_height"])
     definition = parse_machine(sheet["machine"], "the setup sheet's machine") if "machine" in sheet else \
         default_machine(sheet.get("kinematics", "xyzac-trt"), "linuxcnc")
     near = NearestPoints(part)
-    rows, every_run = [], []
+    rows, by_tool = [], {}
     for setup in sheet["setups"]:
         program = programs[setup["program"]]
         fixture = setup["fixture"]
-        runs, axes = program_runs(program, fixture["rotation"], fixture["translation"], radius, definition)
-        every_run += runs
-        rows.append({"program": setup["program"],
-                     **program_figures(program, runs, axes, near, radius, machine, sharp_count)})
+        numbers = []
+        runs, axes = program_runs(program, fixture["rotation"], fixture["translation"], radii, definition, numbers)
+        figures = program_figures(program, runs, axes, None, 0.0, machine, sharp_count)
+        # Each tool's gouge with its own ball.
+        depths = [0.0]
+        if tools is not None:
+            kept = [k for k, n in enumerate(numbers) if n in tools]
+            runs, axes, numbers = [runs[k] for k in kept], [axes[k] for k in kept], [numbers[k] for k in kept]
+            figures = program_figures(program, runs, axes, None, 0.0, machine, sharp_count)
+        for number in sorted(set(numbers)):
+            mine = [r for r, n in zip(runs, numbers) if n == number]
+            by_tool.setdefault(number, []).extend(mine)
+            depths.append(gouge(mine, near, radii[number]))
+        figures.update(gouge_mm=max(depths), tools=sorted(set(numbers)))
+        rows.append({"program": setup["program"], **figures})
     points, normals = surface_samples(part, sample_spacing, seed)
-    res = residual_of_runs(points, normals, every_run, radius, target)
-    return CarveCheck(rows, res, max([r["gouge_mm"] for r in rows] + [res.max_gouge]))
+    res = residual_of_tools(points, normals, [(runs, radii[n]) for n, runs in sorted(by_tool.items())], target)
+    return CarveCheck(rows, res, max([r["gouge_mm"] for r in rows] + [res.max_gouge]),
+                      reachable_samples(sheet, points), tools, normals)
+
+
+def reachable_samples(sheet: dict, points: np.ndarray):
+    """Per sample, whether it lies outside the sheet's regions no tool reaches (their triangles,
+    faces of a subdivision of the part, so a sample inside one lies on it); None without rest."""
+    regions = (sheet.get("rest") or {}).get("unreached_regions")
+    if regions is None:
+        return None
+    triangles = np.array([t for r in regions for t in r.get("triangles", [])], dtype=float).reshape(-1, 3, 3)
+    if not len(triangles):
+        return np.ones(len(points), bool)
+    soup = TriMesh(triangles.reshape(-1, 3), np.arange(3 * len(triangles)).reshape(-1, 3), "unreached")
+    return NearestPoints(soup).nearest(points)[0] > 1e-3

@@ -1,0 +1,568 @@
+"""Rest finishing: the surface the first ball leaves above the target, finished with smaller balls.
+
+The paper finishes with one cutter ("cutter switching" is its future work), so creases narrower
+than the ball stay rough. After the finishing paths of every setup, for each smaller ball of the
+tool list, largest first:
+1. Left surface: samples of the cell mesh (its face centroids and one random point per
+   `sample_spacing`^2) against the balls swept by every path so far, each with its own radius
+   (core.scallop.residual_of_runs, the measuring protocol); a face is left when one of its samples
+   is above 1.1 x the target or no ball reaches it. Faces within the target stay finished: a later
+   path only takes material away.
+2. Reach of the new ball along each candidate tool axis (the patch axes of the setups that exist,
+   whose table positions are known): at each left face's centroid the cutter-location stage places
+   the ball (core.cutterlocation: dropped to contact along the axis against the whole part, lifted
+   until shank and holder are free); the face is reached when the normal faces the axis and the
+   ball ends within the target of the face. Whether the ball alone fits is asked separately
+   (the accessibility's resting ball), so what no axis reaches gets its reason.
+3. Patches: greedily the axis that reaches the most left area, then the next on what remains (a
+   set cover, as the setups are chosen): one rest patch per axis, its faces grown by the blend
+   margin (rings of faces over a flat gap of the new ball, kept where the new ball reaches them
+   too) so the new passes run into the finished surface only as far as a seam needs, with the
+   gaps between spots closer than `bridge` ball diameters filled (one pass across costs less than
+   a retraction and an entry), and by the
+   valley next to them where the ball does not fit (a crease narrower than the ball): passes over
+   it are lifted to where the ball rests on both sides, a pencil pass that takes the flanks down
+   to the closest any ball of that size can come.
+   Each edge-connected piece of a patch is finished by core.finishing on its own, in the
+   iso-scallop patterns at the new ball's gap, the pieces joined by retractions into one path:
+   the field grows from the piece's border, so in a crease band the innermost passes follow the
+   valley and the outer ones run parallel to it at the iso-scallop gap.
+4. What the ball reaches along no axis goes on to the next, smaller ball; after the last one it is
+   reported by region: area, centre and reason, never dropped.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from ..access.accessibility import rest_ball
+from ..access.cells import random_surface_points
+from ..access.cutter import Cutter
+from ..errors import InputError
+from ..geometry.mesh import TriMesh, barycentric_points, edge_lengths, face_areas, face_centroids, face_normals
+from ..geometry.spatial import NearestPoints, RayScene
+from ..geometry.topology import face_adjacency
+from .cutterlocation import CutterLocations, locate
+from .finishing import RETRACT_MARGIN, FinishSettings, finish_surface, submesh
+from .links import traverse_height
+from .scallop import flat_gap, residual_of_tools, segment_samples
+
+LEFT_FACTOR = 1.1        # a face is left above this times the target (the measure's criterion)
+FACING = 1e-6            # n . axis above this: the ball comes at the face from its front
+REASONS = ("no setup's tool axis faces it", "the ball does not fit", "the cutter collides along every setup's axis",
+           "left by the rest passes")
+
+
+@dataclass(frozen=True)
+class RestSettings:
+    """How the left surface is found and grown."""
+    sample_spacing: float = 0.1     # mm between residual samples on the surface
+    blend: float = 1.0              # grow each patch by this many flat gaps of its ball
+    bridge: float = 1.0             # join left spots less than this many ball diameters apart:
+                                    # one pass over the gap costs less than a retraction and entry
+    refine_iterations: int = 5      # path refinement of the rest pieces, at most (small pieces:
+                                    # 5 rounds leave the bunny's 2 mm rest as 20 do, in 2/3 the time)
+    seed: int = 0
+
+    def __post_init__(self):
+        if not self.sample_spacing > 0 or not self.blend >= 0:
+            raise InputError("the rest settings need a positive sample spacing and no negative blend",
+                             None, "keep the defaults (0.1 mm, 1 gap)")
+
+
+def parse_rest_tools(text: str) -> list[tuple]:
+    """'2,1' or '2:4:3,1' (diameter[:flute length[:shank diameter]], mm) -> [(d, flutes, shank)]
+    with None for what is not given; empty text: no rest tools."""
+    tools = []
+    for item in (t.strip() for t in str(text or "").split(",")):
+        if not item:
+            continue
+        try:
+            values = [float(v) if v.strip() else None for v in item.split(":")]
+        except ValueError:
+            values = []
+        if not 1 <= len(values) <= 3 or values[0] is None or not all(v is None or v > 0 for v in values):
+            raise InputError(f"'{item}' is not a rest tool", None,
+                             "give ball diameters in mm, largest first, e.g. 2,1 (or 2:4:3 for "
+                             "diameter:flute length:shank diameter)")
+        tools.append(tuple(values + [None] * (3 - len(values))))
+    return tools
+
+
+def rest_cutters(tools: list[tuple], main: Cutter) -> list[Cutter]:
+    """The rest tools as cutters (Cutter.ball_end's rule for what is not given) in the main
+    cutter's holder, largest first; each must be smaller than the main ball."""
+    cutters = []
+    for diameter, flutes, shank in tools:
+        if not diameter < main.diameter:
+            raise InputError(f"a {diameter:g} mm rest tool is not smaller than the {main.diameter:g} mm ball",
+                             None, "give rest tools smaller than the finishing ball, largest first")
+        sizes = {}
+        if main.has_holder:
+            sizes = dict(stickout=main.stickout, holder_diameter=main.holder_diameter,
+                         holder_length=main.holder_length)
+        cutters.append(Cutter.ball_end(diameter, flutes, shank, name=f"{diameter:g} mm ball end", **sizes))
+    if len({c.diameter for c in cutters}) < len(cutters):
+        raise InputError("two rest tools have the same diameter", None, "give each ball size once")
+    return sorted(cutters, key=lambda c: -c.diameter)
+
+
+def face_residual(mesh: TriMesh, swept: list, target: float, spacing: float, faces=None, seed: int = 0) -> np.ndarray:
+    """Per face of `mesh` (or of `faces` only, NaN elsewhere) the largest residual of its samples
+    (its centroid and random points one per spacing^2) under the balls of `swept` = [(runs of
+    ball centres, radius)], each radius its own sweep; NO_CUT where no ball reaches."""
+    V, F = mesh.vertices, mesh.faces
+    faces = np.arange(len(F)) if faces is None else np.asarray(faces)
+    out = np.full(len(F), np.nan)
+    if not len(faces):
+        return out
+    areas = face_areas(V, F)[faces]
+    count = int(areas.sum() / spacing ** 2)
+    picked, bary = random_surface_points(V, F[faces], count, np.random.default_rng(seed)) if count else \
+        (np.zeros(0, int), np.zeros((0, 3)))
+    owner = np.concatenate([np.arange(len(faces)), picked])
+    points = np.vstack([face_centroids(V, F[faces]), barycentric_points(V, F[faces], picked, bary)])
+    normals = face_normals(V, F[faces])[owner]
+    heights = residual_of_tools(points, normals, swept, target).heights
+    worst = np.full(len(faces), -np.inf)
+    np.maximum.at(worst, owner, heights)
+    out[faces] = worst
+    return out
+
+
+@dataclass
+class RestPatch:
+    """Faces of the cell mesh one rest tool finishes along one candidate axis."""
+    faces: np.ndarray
+    key: object                 # the candidate axis' key (e.g. the patch whose axis and table it uses)
+    axis: np.ndarray
+    area: float                 # mm^2 of the patch, blend included
+    left_area: float            # mm^2 of it that was above the target
+    centre: np.ndarray
+
+
+@dataclass
+class RestRound:
+    """One rest tool's round: what was left, the patches it finishes, what it does not reach."""
+    cutter: Cutter
+    left_faces: np.ndarray      # faces above LEFT_FACTOR x target before this tool
+    left_area: float
+    patches: list = field(default_factory=list)
+    unreached_faces: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    reasons: np.ndarray = field(default_factory=lambda: np.zeros(0, int))   # per unreached face, REASONS index
+
+    @property
+    def reached_area(self) -> float:
+        return float(sum(p.left_area for p in self.patches))
+
+
+def left_faces(residual: np.ndarray, target: float) -> np.ndarray:
+    """Faces whose residual (face_residual) is above LEFT_FACTOR x target or uncut."""
+    return np.flatnonzero(np.nan_to_num(residual, nan=-np.inf) > LEFT_FACTOR * target)
+
+
+class ReachProbe:
+    """Whether a ball reaches faces of the cell mesh along an axis (module doc, step 2)."""
+
+    def __init__(self, mesh: TriMesh, part: TriMesh, target: float):
+        self.mesh, self.target = mesh, target
+        self.centroids = face_centroids(mesh.vertices, mesh.faces)
+        self.normals = face_normals(mesh.vertices, mesh.faces)
+        self.near, self.scene = NearestPoints(part), RayScene(part)
+
+    def reached(self, faces: np.ndarray, axis: np.ndarray, cutter: Cutter) -> np.ndarray:
+        faces = np.asarray(faces)
+        ok = self.normals[faces] @ axis > FACING
+        if ok.any():
+            pick = faces[ok]
+            located = locate(self.centroids[pick], self.normals[pick], axis, cutter, self.near, self.scene,
+                             runs=np.arange(len(pick)))
+            left = np.linalg.norm(located.centres - self.centroids[pick], axis=1) - cutter.ball_radius
+            ok[np.flatnonzero(ok)] = left <= self.target
+        return ok
+
+    def ball_fits(self, faces: np.ndarray, cutter: Cutter) -> np.ndarray:
+        """The ball alone (no axis, no shank) rests within the target of each face, at its
+        centroid and its corners."""
+        faces = np.asarray(faces)
+        V, F = self.mesh.vertices, self.mesh.faces
+        points = np.vstack([self.centroids[faces]] + [V[F[faces, k]] for k in range(3)])
+        _, left = rest_ball(self.near, points, np.tile(self.normals[faces], (4, 1)), cutter.ball_radius, 0.01)
+        return (left.reshape(4, -1) <= self.target).all(axis=0)
+
+
+def still_left(probe: ReachProbe, residual: np.ndarray, target: float, last: RestRound) -> tuple:
+    """(faces, reasons) above the target after the last rest tool's paths (residual updated with
+    them): the faces its round did not reach keep their reasons; a face it reached but left is
+    one the ball does not fit at some corner, or (rarely) one its passes missed."""
+    faces = left_faces(residual, target)
+    known = dict(zip(last.unreached_faces.tolist(), last.reasons.tolist()))
+    reasons = np.array([known.get(f, -1) for f in faces.tolist()], dtype=int)
+    other = reasons < 0
+    if other.any():
+        fits = probe.ball_fits(faces[other], last.cutter)
+        reasons[other] = np.where(fits, 3, 1)
+    return faces, reasons
+
+
+def plan_round(mesh: TriMesh, part: TriMesh, residual: np.ndarray, target: float, cutter: Cutter,
+               candidates: list, settings: RestSettings = RestSettings(), probe: ReachProbe | None = None) -> RestRound:
+    """The patches `cutter` finishes of what `residual` (face_residual over `mesh`, the cell mesh)
+    leaves above the target, along the candidate axes [(key, axis)], one patch per axis holding
+    all its pieces (module doc, steps 2 and 3)."""
+    probe = probe or ReachProbe(mesh, part, target)
+    areas = face_areas(mesh.vertices, mesh.faces)
+    left = left_faces(residual, target)
+    round_ = RestRound(cutter, left, float(areas[left].sum()))
+    if not len(left) or not candidates:
+        round_.unreached_faces, round_.reasons = left, np.zeros(len(left), int)
+        return round_
+    axes = [np.asarray(a, float) / np.linalg.norm(a) for _, a in candidates]
+    reach = np.array([probe.reached(left, a, cutter) for a in axes])          # (axes, left)
+    facing = np.array([probe.normals[left] @ a > FACING for a in axes]).any(axis=0)
+    adjacency = face_adjacency(mesh.faces)
+    edge = max(float(np.median(edge_lengths(mesh.vertices, mesh.faces))), 1e-9)
+    rings = int(np.ceil(settings.blend * flat_gap(cutter.ball_radius, target) / edge))
+    bridge = int(np.ceil(0.5 * settings.bridge * cutter.diameter / edge))
+    fits = probe.ball_fits(left, cutter)
+    todo = np.ones(len(left), bool)
+    taken = np.zeros(len(mesh.faces), bool)       # a face is finished by one rest patch of this tool
+    while todo.any():
+        gains = (reach & todo) @ areas[left]
+        best = int(np.argmax(gains))
+        if not gains[best] > 0:
+            break
+        mine = left[reach[best] & todo]
+        todo &= ~(reach[best] & todo)
+        grown = _grow(adjacency, _close(adjacency, mine, bridge), rings)
+        extra = grown[~taken[grown]]
+        extra = np.setdiff1d(extra, mine)
+        if len(extra):
+            extra = extra[probe.reached(extra, axes[best], cutter)]
+        faces = np.union1d(mine, extra)
+        # The valley of a crease narrower than the ball: passes over it put the ball where it
+        # rests on both sides (the pencil pass), which finishes the flanks next to it.
+        # (Faces between it and the reached ones, where the ball fits but leaves too much at the
+        # centroid, join them.)
+        valley = left[(~fits | np.isin(left, grown)) & ~reach[best] & ~taken[left]
+                      & (probe.normals[left] @ axes[best] > FACING)]
+        if len(valley):
+            joined = np.union1d(faces, valley)
+            faces = np.concatenate([p for p in _pieces(adjacency, joined) if np.isin(p, mine).any()])
+        taken[faces] = True
+        round_.patches.append(RestPatch(faces, candidates[best][0], axes[best], float(areas[faces].sum()),
+                                        float(areas[mine].sum()), probe.centroids[faces].mean(axis=0)))
+    rest = left[todo]
+    reasons = np.where(~facing[todo], 0, np.where(fits[todo], 2, 1))
+    round_.unreached_faces, round_.reasons = rest, reasons
+    return round_
+
+
+def finish_rest(mesh: TriMesh, faces: np.ndarray, axis, cutter: Cutter, settings: FinishSettings,
+                part: TriMesh, progress=None):
+    """The rest path of a patch (faces of the cell mesh `mesh`): each edge-connected piece finished
+    by core.finishing along `axis` with `cutter`, the pieces in a nearest-next order joined into
+    one FinishingPath by feed moves over the part where they are close (SurfaceLink), else by
+    retractions; each run entered at feed from the rim of the part around it;
+    a piece too small for a pass is skipped and counted (FinishingPath.timings["skipped_pieces"],
+    its area in ["skipped_area_mm2"])."""
+    pieces = _pieces(face_adjacency(mesh.faces), np.asarray(faces))
+    if not pieces:
+        raise InputError("the rest patch has no faces", mesh.name, "plan the rest finishing again")
+    centroids = face_centroids(mesh.vertices, mesh.faces)
+    order = _nearest_order([centroids[p].mean(axis=0) for p in pieces])
+    queries = (NearestPoints(part), RayScene(part))
+    areas = face_areas(mesh.vertices, mesh.faces)
+    paths, skipped, skipped_area = [], 0, 0.0
+    for n, k in enumerate(order):
+        V, F = submesh(mesh.vertices, mesh.faces, pieces[k])
+        try:
+            path = finish_surface(TriMesh(V, F, f"{mesh.name} rest piece {n + 1}"), axis, cutter, settings, part,
+                                  queries=queries)
+        except InputError:      # narrower than one pass of this ball: no path fits it
+            skipped += 1
+            skipped_area += float(areas[pieces[k]].sum())
+            continue
+        paths.append(path)
+        if progress:
+            progress("rest pieces", (n + 1) / len(order))
+    if not paths:
+        raise InputError("no piece of the rest patch holds a pass of this ball", mesh.name,
+                         "give a smaller rest tool or accept the residual there")
+    corridor = max(b.radius for b in cutter.bodies()) + RETRACT_MARGIN
+    link = SurfaceLink(*queries, cutter, LINK_REACH * cutter.diameter, LINK_RISE * cutter.ball_radius,
+                       settings.point_spacing)
+    merged = _open_ends(merge_paths(paths, part.vertices, corridor, link), queries[0], cutter.ball_radius, corridor)
+    merged.timings.update(skipped_pieces=skipped, skipped_area_mm2=skipped_area)
+    return merged
+
+
+ALONG_AXIS_STEP = 0.1       # mm between checked ball centres of a descent or an ascent
+LINK_REACH = 4.0            # rest pieces at most this many ball diameters apart are joined on the surface
+LINK_RISE = 0.5             # ... unless the ball would rise more than this many radii over it
+
+
+def _open_ends(path, near: NearestPoints, radius: float, corridor: float):
+    """The path with each run entered and left straight along the axis clear of the part: the
+    cutter-location stage tests the bodies above the ball by rays, between which a thin edge of
+    the part can slip; in the crevices rest tools work in, a ball coming down the axis onto a run's
+    first location (or going up from its last) could meet it. Such ends are trimmed to the first
+    (last) location whose descent (ascent) is clear, a run with none is dropped; retraction heights
+    are planned again. Each entry's rapid descent stops at the rim of the part around it (the
+    highest point of the part within the corridor of the cutter: the ball is clear of the part
+    there): the previous ball left material in the crease, thicker than a clearance from the part
+    can know, and the plunge at feed goes on from there."""
+    axis = path.axis
+    V = near.mesh.vertices
+    top = float((V @ axis).max()) + 2.0 * radius
+    L = path.locations
+    runs = L.run_slices()
+    heights = L.tips @ axis
+
+    def clear(index: np.ndarray, to: float) -> np.ndarray:
+        """Whether the ball goes from locations `index` up the axis to tip height `to` clear."""
+        rise = np.maximum(to - heights[index], 0.0)
+        steps = np.maximum(1, np.ceil(rise / ALONG_AXIS_STEP).astype(int))
+        owner = np.repeat(np.arange(len(index)), steps)
+        first = np.concatenate([[0], np.cumsum(steps)[:-1]])
+        t = (np.arange(len(owner)) - first[owner] + 1) / steps[owner] * rise[owner]
+        points = L.centres[index[owner]] + t[:, None] * axis
+        ok = near.nearest(points)[0] >= radius - 2e-3
+        return np.bincount(owner, ~ok, minlength=len(index)) == 0
+
+    keep = np.zeros(L.count, bool)
+    for k, s in enumerate(runs):
+        before = top if k == 0 else path.link_heights[k - 1] + 2.0
+        after = top if k == len(runs) - 1 else path.link_heights[k] + 2.0
+        index = np.arange(s.start, s.stop)
+        down, up = bool(clear(index[:1], before)[0]), bool(clear(index[-1:], after)[0])
+        if down and up:
+            keep[index] = True
+            continue
+        ok_down = clear(index, before) if not down else np.r_[True, np.zeros(len(index) - 1, bool)]
+        ok_up = clear(index, after) if not up else np.r_[np.zeros(len(index) - 1, bool), True]
+        if ok_down.any() and ok_up.any():
+            a, b = int(np.argmax(ok_down)), len(index) - 1 - int(np.argmax(ok_up[::-1]))
+            if a <= b:
+                keep[index[a:b + 1]] = True
+    if not keep.any():
+        raise InputError("no run of the rest patch can be entered along the tool axis", None,
+                         "the crease is reached only under an overhang: finish it from another setup")
+    if keep.all():
+        trimmed = path
+    else:
+        contacts_kept = keep[~L.inserted]
+        locations = CutterLocations(L.centres[keep], L.tips[keep], L.lift[keep], L.inserted[keep],
+                                    L.collision_lifts, L.min_clearance, L.runs[keep])
+        trimmed = replace(path, contacts=path.contacts[contacts_kept], normals=path.normals[contacts_kept],
+                          locations=locations)
+        ends = locations.run_slices()
+        trimmed.link_heights = [traverse_height(V, axis, locations.tips[a.stop - 1], locations.tips[b.start], corridor)
+                                for a, b in zip(ends[:-1], ends[1:])]
+        trimmed.timings = dict(path.timings, trimmed_locations=int((~keep).sum()))
+    tips = trimmed.locations.tips
+    trimmed.entry_heights = [traverse_height(V, axis, tips[e.start], tips[e.start], corridor)
+                             for e in trimmed.locations.run_slices()]
+    return trimmed
+
+
+def _nearest_order(points: list) -> list:
+    """A nearest-next tour through the points, from the first."""
+    points = np.asarray(points)
+    todo, order = list(range(1, len(points))), [0]
+    while todo:
+        d = np.linalg.norm(points[todo] - points[order[-1]], axis=1)
+        order.append(todo.pop(int(np.argmin(d))))
+    return order
+
+
+def merge_paths(paths: list, part_vertices: np.ndarray, corridor: float, link=None):
+    """One FinishingPath of several along the same axis, run after run: where `link(a, b)` gives
+    cutter locations from path a's last location to b's first (a feed move on the surface) the
+    two runs become one, otherwise a retraction goes between them (its height from
+    core.links.traverse_height)."""
+    first = paths[0]
+    if len(paths) == 1:
+        return first
+    pieces, link_heights, run, links = [], [], 0, 0
+    for n, p in enumerate(paths):
+        L = p.locations
+        ids = L.runs - L.runs.min()
+        joined = None
+        if n:
+            a = paths[n - 1]
+            joined = link(a, p) if link is not None else None
+            if joined is None:
+                link_heights.append(traverse_height(part_vertices, first.axis, a.locations.tips[-1], L.tips[0],
+                                                    corridor))
+                run += 1
+            else:
+                links += 1
+                pieces.append((joined.centres, joined.tips, joined.lift, np.ones(joined.count, bool),
+                               np.full(joined.count, run)))
+        pieces.append((L.centres, L.tips, L.lift, L.inserted, ids + run))
+        link_heights += list(p.link_heights)
+        run += int(ids.max())
+    columns = list(zip(*pieces))
+    locations = CutterLocations(np.vstack(columns[0]), np.vstack(columns[1]), np.concatenate(columns[2]),
+                                np.concatenate(columns[3]), int(sum(p.locations.collision_lifts for p in paths)),
+                                float(min(p.locations.min_clearance for p in paths)), np.concatenate(columns[4]))
+    vertices, faces, base = [], [], 0
+    for p in paths:
+        vertices.append(p.surface.vertices)
+        faces.append(p.surface.faces + base)
+        base += len(p.surface.vertices)
+    timings = {}
+    for p in paths:
+        for key, value in p.timings.items():
+            timings[key] = timings.get(key, 0.0) + value
+    timings["surface_links"] = links
+    return replace(first, contacts=np.vstack([p.contacts for p in paths]),
+                   normals=np.vstack([p.normals for p in paths]), locations=locations,
+                   surface=TriMesh(np.vstack(vertices), np.vstack(faces), first.surface.name),
+                   gap_range=(min(p.gap_range[0] for p in paths), max(p.gap_range[1] for p in paths)),
+                   unmachinable_area=sum(p.unmachinable_area for p in paths),
+                   lifted_length=sum(p.lifted_length for p in paths), lifted_area=sum(p.lifted_area for p in paths),
+                   max_lift=max(p.max_lift for p in paths), loops=sum(p.loops for p in paths),
+                   chains=sum(p.chains for p in paths), branches=sum(p.branches for p in paths),
+                   refine_iterations=max(p.refine_iterations for p in paths),
+                   widest=float(np.nanmax([p.widest for p in paths])) if any(np.isfinite(p.widest) for p in paths) else np.nan,
+                   narrowest=float(np.nanmin([p.narrowest for p in paths])) if any(np.isfinite(p.narrowest) for p in paths) else np.nan,
+                   passes=sum(p.passes for p in paths), links=sum(p.links for p in paths) + links,
+                   link_heights=link_heights, entry_heights=[0.0] * (run + 1), timings=timings)
+
+
+class SurfaceLink:
+    """A feed move over the part from the end of one rest piece to the start of the next, when
+    they are at most `reach` apart: the chord between the two contacts pulled onto the part, its
+    cutter locations checked like the runs' (against the whole part, shank and holder freed); it
+    is refused where the ball would have to rise more than `rise` above the surface (over a ridge
+    a retraction is better) or meet a face turned from the axis."""
+
+    def __init__(self, near: NearestPoints, scene: RayScene, cutter: Cutter, reach: float, rise: float,
+                 spacing: float = 0.1):
+        self.near, self.scene, self.cutter = near, scene, cutter
+        self.reach, self.rise, self.spacing = reach, rise, spacing
+        self.normals = face_normals(near.mesh.vertices, near.mesh.faces)
+
+    def __call__(self, a, b):
+        start, end = a.contacts[-1], b.contacts[0]
+        length = float(np.linalg.norm(end - start))
+        if not 0 < length <= self.reach:
+            return None
+        count = int(np.ceil(length / self.spacing))
+        chord = start + np.linspace(0.0, 1.0, count + 1)[1:-1, None] * (end - start)
+        if not len(chord):
+            return None
+        _, closest, face = self.near.nearest(chord)
+        normals = self.normals[face]
+        if not (normals @ a.axis > FACING).all():
+            return None
+        located = locate(closest, normals, a.axis, self.cutter, self.near, self.scene)
+        if (located.lift > self.rise).any():
+            return None
+        # The moves onto the link and off it, from and to the runs' own locations.
+        ends = np.array([[a.locations.centres[-1], located.centres[0]], [located.centres[-1], b.locations.centres[0]]])
+        samples = segment_samples(ends[:, 0], ends[:, 1], 0.02)[2]
+        if (self.near.nearest(samples)[0] < self.cutter.ball_radius - 2e-3).any():
+            return None
+        return located
+
+
+def _pieces(adjacency: sp.csr_matrix, faces: np.ndarray) -> list[np.ndarray]:
+    """The edge-connected pieces of a set of faces."""
+    faces = np.asarray(faces)
+    if not len(faces):
+        return []
+    sub = adjacency[faces][:, faces]
+    count, labels = connected_components(sub, directed=False)
+    order = np.argsort(labels, kind="stable")
+    bounds = np.flatnonzero(np.diff(labels[order])) + 1
+    return [faces[np.sort(g)] for g in np.split(order, bounds)]
+
+
+def _close(adjacency: sp.csr_matrix, faces: np.ndarray, rings: int) -> np.ndarray:
+    """Morphological closing: `faces` grown by `rings` and shrunk back, which fills the gaps
+    narrower than about 2 x rings faces between them."""
+    grown = np.zeros(adjacency.shape[0], bool)
+    grown[_grow(adjacency, faces, rings)] = True
+    outside = _grow(adjacency, np.flatnonzero(~grown), rings)
+    closed = grown.copy()
+    closed[outside] = False
+    closed[faces] = True
+    return np.flatnonzero(closed)
+
+
+def _grow(adjacency: sp.csr_matrix, faces: np.ndarray, rings: int) -> np.ndarray:
+    """`faces` and the faces within `rings` edge-steps of them."""
+    mask = np.zeros(adjacency.shape[0], bool)
+    mask[faces] = True
+    for _ in range(rings):
+        mask |= adjacency @ mask.astype(np.float64) > 0
+    return np.flatnonzero(mask)
+
+
+def unreached_regions(mesh: TriMesh, faces: np.ndarray, reasons: np.ndarray, cutter: Cutter | None = None) -> list[dict]:
+    """The faces left above the target in edge-connected regions, largest first: area, centre,
+    faces, the reason of most of its area (naming the smallest ball) and whether that reason is
+    that no tool reaches it (not a spot the rest passes left)."""
+    areas = face_areas(mesh.vertices, mesh.faces)
+    centroids = face_centroids(mesh.vertices, mesh.faces)
+    by_face = dict(zip(np.asarray(faces).tolist(), np.asarray(reasons).tolist()))
+    out = []
+    for piece in _pieces(face_adjacency(mesh.faces), np.asarray(faces)):
+        why = np.bincount([by_face[f] for f in piece.tolist()], weights=areas[piece], minlength=len(REASONS))
+        reason = REASONS[int(np.argmax(why))]
+        if cutter is not None and reason == REASONS[1]:
+            reason = f"the {cutter.diameter:g} mm ball does not fit"
+        out.append({"area_mm2": float(areas[piece].sum()),
+                    "centre": [float(v) for v in (centroids[piece] * areas[piece, None]).sum(0) / areas[piece].sum()],
+                    "reason": reason, "unreachable": reason != REASONS[3], "faces": piece})
+    return sorted(out, key=lambda r: -r["area_mm2"])
+
+
+@dataclass
+class RestResult:
+    """All rest rounds: per tool its round, the area above the target before the first rest tool
+    and after the last, the regions no tool reaches, and the final per-face residual."""
+    rounds: list
+    left_before_mm2: float
+    left_after_mm2: float
+    unreached: list             # unreached_regions
+    residual: np.ndarray
+
+
+def rest_rounds(mesh: TriMesh, part: TriMesh, swept: list, target: float, cutters: list, candidates: list,
+                realise, settings: RestSettings = RestSettings(), progress=None) -> RestResult:
+    """The rest finishing of `mesh` (the cell mesh; `part` the whole part the cutters must clear)
+    after the sweeps `swept` [(runs of centres, radius)] of the finishing: for each cutter, largest
+    first, plan_round, then `realise(n, round)` -> the FinishingPaths of its patches (made here with
+    finish_rest, or by the document's operations), whose sweep counts for the next cutter."""
+    areas = face_areas(mesh.vertices, mesh.faces)
+    if progress:
+        progress("rest finishing: the residual of the finishing", 0.0)
+    residual = face_residual(mesh, swept, target, settings.sample_spacing, seed=settings.seed)
+    before = float(areas[left_faces(residual, target)].sum())
+    probe = ReachProbe(mesh, part, target)
+    rounds = []
+    for n, cutter in enumerate(cutters):
+        if progress:
+            progress(f"rest finishing: planning the {cutter.diameter:g} mm ball", n / max(1, len(cutters)))
+        round_ = plan_round(mesh, part, residual, target, cutter, candidates, settings, probe)
+        paths = realise(n, round_)
+        runs = [run for path in paths for run in path.runs("centres")]
+        if runs:
+            update = face_residual(mesh, [(runs, cutter.ball_radius)], target, settings.sample_spacing,
+                                   round_.left_faces, settings.seed)
+            residual[round_.left_faces] = np.minimum(residual[round_.left_faces], update[round_.left_faces])
+        rounds.append(round_)
+    if not rounds:
+        return RestResult([], before, before, [], residual)
+    faces, reasons = still_left(probe, residual, target, rounds[-1])
+    regions = unreached_regions(mesh, faces, reasons, rounds[-1].cutter)
+    return RestResult(rounds, before, float(areas[faces].sum()), regions, residual)
+

@@ -1,0 +1,114 @@
+"""Rest finishing with smaller balls (core.finish.rest) on a surface whose residuals are known in
+closed form: a 90 degree V-groove (no ball reaches its bottom line: a ball of radius r leaves more
+than h within r - sqrt(2 r h - h^2) of it along each flank) and a concave fillet channel of
+radius 1.5 mm (the 4 mm ball does not fit it, the 2 mm ball does)."""
+
+import numpy as np
+import pytest
+
+from dscarver_wb.core.access.cutter import Cutter
+from dscarver_wb.core.errors import InputError
+from dscarver_wb.core.finish.finishing import FinishSettings, finish_surface
+from dscarver_wb.core.finish.rest import finish_rest, parse_rest_tools, rest_cutters, rest_rounds
+from dscarver_wb.core.finish.scallop import residual_of_tools
+from dscarver_wb.core.geometry.mesh import TriMesh
+from dscarver_wb.core.samples.models import _grid_faces
+from dscarver_wb.core.verify.measurement import surface_samples
+
+TARGET = 0.02
+V_AT, FILLET_AT, FILLET_RADIUS, FILLET_HALF_WIDTH = -7.0, 7.0, 1.5, 1.2
+SETTINGS = FinishSettings(scallop=TARGET, refine_iterations=8)
+
+
+def grooved(spacing: float = 0.1) -> TriMesh:
+    """A 30 x 16 mm height field with the V-groove (2 mm deep, walls at 45 degrees) along y at
+    x = -7 and the fillet channel (radius 1.5 mm, 2.4 mm wide) at x = +7."""
+    xs = np.round(np.arange(-15.0, 15.0 + 1e-9, spacing), 9)
+    ys = np.arange(-8.0, 8.0 + 1e-9, 0.25)
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    Z = -np.maximum(0.0, 2.0 - np.abs(X - V_AT))
+    u = X - FILLET_AT
+    rim = np.sqrt(FILLET_RADIUS ** 2 - FILLET_HALF_WIDTH ** 2)
+    channel = rim - np.sqrt(FILLET_RADIUS ** 2 - np.minimum(u * u, FILLET_HALF_WIDTH ** 2))
+    Z = np.where(np.abs(u) < FILLET_HALF_WIDTH, channel, Z)
+    V = np.stack([X, Y, Z], axis=-1).reshape(-1, 3)
+    return TriMesh(V, _grid_faces(len(xs), len(ys), False, False), "grooved")
+
+
+def band(radius: float, height: float = 1.1 * TARGET) -> float:
+    """Distance along a flank of the 90 degree V from its bottom within which a ball of `radius`
+    resting in it leaves more than `height`."""
+    return radius - np.sqrt(2 * radius * height - height ** 2)
+
+
+@pytest.fixture(scope="module")
+def carved():
+    surface = grooved()
+    main = Cutter.ball_end(4.0)
+    up = np.array([0.0, 0.0, 1.0])
+    finishing = finish_surface(surface, up, main, SETTINGS)
+    sweeps = [(finishing.runs("centres"), main.ball_radius)]
+    rest_paths = []
+
+    def realise(n, round_):
+        paths = [finish_rest(surface, p.faces, p.axis, round_.cutter, SETTINGS, surface) for p in round_.patches]
+        rest_paths.append((round_.cutter, paths))
+        return paths
+
+    result = rest_rounds(surface, surface, sweeps, TARGET, rest_cutters(parse_rest_tools("2,1"), main),
+                         [(0, up)], realise)
+    points, normals = surface_samples(surface, 0.06)
+    before = residual_of_tools(points, normals, sweeps, TARGET).heights
+    after_sweeps = sweeps + [([r for p in paths for r in p.runs("centres")], c.ball_radius) for c, paths in rest_paths]
+    after = residual_of_tools(points, normals, after_sweeps, TARGET).heights
+    return surface, points, before, after, result, rest_paths
+
+
+def test_the_rest_balls_finish_the_fillet_and_the_v_groove_down_to_where_no_ball_fits(carved):
+    surface, points, before, after, result, _ = carved
+    x = points[:, 0]
+    inner = np.abs(points[:, 1]) < 7.5                # away from the ends of the open test surface
+    flank = np.abs(x - V_AT) * np.sqrt(2.0)          # distance along the flank from the bottom line
+    in_v = inner & (np.abs(x - V_AT) < 2.0)
+    in_fillet = inner & (np.abs(x - FILLET_AT) < FILLET_HALF_WIDTH - 0.05)
+    # Before: the 4 mm ball leaves the fillet and a band of the V above the target.
+    assert np.mean(before[in_fillet] > 1.1 * TARGET) > 0.9
+    assert np.mean(before[in_v & (flank < band(2.0) - 0.1)] > 1.1 * TARGET) > 0.95
+    # After 2 and 1 mm: the fillet within the target, the V down to the 1 mm ball's band.
+    assert np.mean(after[in_fillet] <= 1.1 * TARGET) >= 0.995
+    reachable = in_v & (flank > band(0.5) + 0.1)
+    assert np.mean(after[reachable] <= 1.1 * TARGET) >= 0.99
+    assert np.all(after[in_v & (flank < band(0.5) - 0.05)] > 1.1 * TARGET)    # no ball gets there
+    assert -after.min() <= 0.005                                            # no gouge
+    assert result.left_after_mm2 < 0.25 * result.left_before_mm2
+
+
+def test_what_no_ball_reaches_is_reported_by_region_with_its_reason(carved):
+    _, _, _, _, result, rest_paths = carved
+    biggest = result.unreached[0]
+    assert biggest["reason"] == "the 1 mm ball does not fit"
+    assert abs(biggest["centre"][0] - V_AT) < 0.1
+    exact = 2 * band(0.5) * 16.0                     # both flanks over the 16 mm length
+    # Faces, not samples: up to two rows of faces (0.14 mm along a flank) more on each side.
+    assert exact < biggest["area_mm2"] < exact + 4 * 0.1 * np.sqrt(2) * 16.0
+    assert sum(r["area_mm2"] for r in result.unreached[1:]) < 0.01 * result.left_before_mm2
+    # Each ball finishes its own rounds, checked against the whole part.
+    assert [c.diameter for c, _ in rest_paths] == [2.0, 1.0]
+    assert all(p.locations.min_clearance > -0.005 for _, paths in rest_paths for p in paths)
+
+
+@pytest.mark.parametrize("text, message", [("2,x", "not a rest tool"), ("-1", "not a rest tool"),
+                                           ("2:4:3:1", "not a rest tool")])
+def test_rest_tools_are_read_from_the_command_line_words(text, message):
+    with pytest.raises(InputError, match=message):
+        parse_rest_tools(text)
+    assert parse_rest_tools("2, 1:3:2") == [(2.0, None, None), (1.0, 3.0, 2.0)]
+    cutters = rest_cutters(parse_rest_tools("1,2"), Cutter.ball_end(4.0))
+    assert [c.diameter for c in cutters] == [2.0, 1.0] and cutters[1].flute_length == 2.0
+
+
+def test_a_rest_tool_must_be_smaller_than_the_finishing_ball():
+    with pytest.raises(InputError, match="not smaller than the 4 mm ball"):
+        rest_cutters(parse_rest_tools("4"), Cutter.ball_end(4.0))
+    with pytest.raises(InputError, match="same diameter"):
+        rest_cutters(parse_rest_tools("2,2"), Cutter.ball_end(4.0))
