@@ -20,6 +20,7 @@ from dscarver_wb.app.carve import CarveOptions, carve_document, finish_document,
 from dscarver_wb.core.errors import DSCarverError
 from dscarver_wb.core.finish.finishing import FinishSettings, finish_patch
 from dscarver_wb.core.geometry.mesh import TriMesh
+from dscarver_wb.core.program.motion import APPROACH_MM
 from dscarver_wb.core.geometry.spatial import NearestPoints
 from dscarver_wb.core.samples.models import blob, relief
 from dscarver_wb.core.setups.kinematics import rotary_matrix
@@ -224,10 +225,12 @@ class TestConventionalPatterns(unittest.TestCase):
                 self.assertEqual(m.segments, op.CuttingRuns)
                 self.assertGreater(m.residual.share_within(1.1), 0.95, pattern)
                 self.assertLess(m.gouge_mm, 3e-3)
-                # The same as measuring the operation's own path.
+                # The same as measuring the operation's own path; the program's feed moves add
+                # each run's plunge and its way out of the cut, about APPROACH_MM each.
                 own = measurement.measure_path(op.Proxy.path, surface, radius=radius, sample_spacing=0.15,
                                                sharp_count=5000)
-                self.assertAlmostEqual(own.length_mm, m.length_mm, delta=0.01 * m.length_mm)
+                self.assertGreater(m.length_mm, 0.99 * own.length_mm)
+                self.assertLess(m.length_mm, 1.01 * own.length_mm + 4 * APPROACH_MM * len(runs))
                 # The time model of the path is the time of the program the post wrote (which adds
                 # the approach from ClearanceHeight and the longer first plunge).
                 self.assertAlmostEqual(own.time_s, m.time_s, delta=0.03 * m.time_s)
@@ -491,3 +494,17 @@ class TestRestFinish(CarvedBlob):
             op.RestFaces = faces
             self.carving.document.recompute()
         self.assertEqual(["Up-to-date"], list(op.State))
+
+    def test_verify_in_the_document_knows_every_tool_of_the_jobs(self):
+        from dscarver_wb.app import verification
+
+        folder = tempfile.mkdtemp(prefix="dscarver-rest-verify-")
+        try:
+            sheet, programs, _ = verification.document_sheet(self.carving.setups, folder)
+            self.assertEqual([t["number"] for t in sheet["tools"]], [1, 2])
+            self.assertEqual([t["diameter"] for t in sheet["tools"]], [4.0, 2.0])
+            for setup in sheet["setups"]:
+                used = set(programs[setup["program"]].tool.tolist()) - {0}
+                self.assertTrue(used <= {p["tool"] for p in setup["patches"]})
+        finally:
+            shutil.rmtree(folder, ignore_errors=True)

@@ -74,13 +74,14 @@ def document_sheet(setups_obj, folder: str):
             continue
         machine = machine or ops[0].Proxy.machine(ops[0])
         scallop = scallop or float(ops[0].ScallopHeight.Value)
-        controller = ops[0].ToolController
-        cutter = cutter_from_tool_controller(controller)
-        number = int(getattr(controller, "ToolNumber", 1))
-        tools[number] = {"number": number, "shape": "ballend", "diameter": cutter.diameter,
-                         "flute_length": cutter.flute_length, "shank_diameter": cutter.shank_diameter}
-        if holder["holder_diameter"] > 0 and holder["stickout"] > 0:
-            tools[number].update(holder)
+        for controller in {op.ToolController.Name: op.ToolController for op in ops}.values():
+            # The finishing ball and the rest tools (each its own number).
+            cutter = cutter_from_tool_controller(controller)
+            number = int(getattr(controller, "ToolNumber", 1))
+            tools[number] = {"number": number, "shape": "ballend", "diameter": cutter.diameter,
+                             "flute_length": cutter.flute_length, "shank_diameter": cutter.shank_diameter}
+            if holder["holder_diameter"] > 0 and holder["stickout"] > 0:
+                tools[number].update(holder)
         name = f"{job.DSCarverPlan}.nc"
         path = os.path.join(folder, name)
         set_job_post(job, machine.post)
@@ -89,13 +90,14 @@ def document_sheet(setups_obj, folder: str):
         setups.append({"name": job.DSCarverPlan, "program": name, "job": job.Name,
                        "fixture": {"rotation": np.asarray(plan.rotation).tolist(),
                                    "translation": np.asarray(plan.translation).tolist()},
-                       "patches": [{"name": op.Label, "tool": number} for op in ops]})
+                       "patches": [{"name": op.Label, "tool": int(getattr(op.ToolController, "ToolNumber", 1))}
+                                   for op in ops]})
     if not setups:
         raise InputError("none of the Setups object's Jobs has a DSCarver operation", setups_obj.Label,
                          "make them with Carve, then verify")
     sheet = {"format": "dscarver-setup-sheet/2", "units": "mm", "model": analysis.Part.Label,
              "kinematics": machine.kinematics, "output": machine.output, "machine": machine.as_dict(),
-             "tool": next(iter(tools.values())), "tools": list(tools.values()), "scallop_height": scallop,
+             "tool": tools[min(tools)], "tools": [tools[k] for k in sorted(tools)], "scallop_height": scallop,
              "setups": setups}
     programs = {}
     for setup in setups:

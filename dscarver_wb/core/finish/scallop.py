@@ -8,8 +8,9 @@ cutter. On a flat surface the exact gap is 2 sqrt(2 R h - h^2); `gap` scales the
 
 Residual (the paper's measuring protocol): ball centre = tip + R * tool axis; the material left at
 a surface point s with normal n is the height along n at which the normal line first enters a
-swept ball, min over balls of (c - s).n - sqrt(R^2 - |c - s|^2 + ((c - s).n)^2). Negative values
-are gouges (the ball reaches below the design surface).
+swept ball, min over balls of (c - s).n - sqrt(R^2 - |c - s|^2 + ((c - s).n)^2), over the balls
+whose centre is in front of the sample ((c - s).n >= 0: a ball behind it works on the other side
+of a thin wall). Negative values are gouges (the ball reaches below the design surface).
 """
 
 from __future__ import annotations
@@ -130,7 +131,9 @@ def residual_of_runs(points, normals, runs, radius: float, target: float, neighb
     d = swept[index] - points[:, None, :]
     along = np.einsum("ijk,ik->ij", d, normals)
     disc = radius ** 2 - np.einsum("ijk,ijk->ij", d, d) + along ** 2
-    low = np.where(disc >= 0, along - np.sqrt(np.maximum(disc, 0.0)), NO_CUT)
+    # A ball whose centre is behind the sample's tangent plane cuts the other side of a thin wall
+    # (its normal line runs through the wall): no residual, and no gouge, of this sample.
+    low = np.where((disc >= 0) & (along >= 0), along - np.sqrt(np.maximum(disc, 0.0)), NO_CUT)
     return Residual(low.min(axis=1), points, target)
 
 
