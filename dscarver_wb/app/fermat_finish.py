@@ -28,7 +28,7 @@ from ..core.setups.kinematics import ac_angles, program_frame, setup_frame
 from . import progress
 from .feature import add_properties, failed
 from .partmesh import mesh_from_object, mesh_from_shape
-from .pathcompat import Path, PathOp, PathSetupSheet, choosing_tool_controller
+from .pathcompat import Path, PathOp, PathSetupSheet, PathUtils, choosing_tool_controller
 from .setups import placement
 from .toolbits import cutter_from_tool_controller
 
@@ -427,7 +427,14 @@ def program_header(obj, machine: MachineDefinition) -> list:
     x, y, z = machine.rot_point
     lines.append(f"set G54 at the pivot (machine X{x:g} Y{y:g} Z{z:g}): the fixture frame of the setup sheet starts there"
                  if machine.rotary else "set G54 at the fixture origin of the setup sheet")
-    lines.append(f"tool T{int(number)}: {diameter:g} mm ball end; the program is made for exactly this machine")
+    tools = [f"T{int(number)}: {diameter:g} mm ball end"]
+    job = PathUtils.findParentJob(obj)
+    for controller in (getattr(getattr(job, "Tools", None), "Group", None) or []):
+        other = int(getattr(controller, "ToolNumber", 0))
+        if other != int(number) and getattr(controller, "Tool", None) is not None:
+            tools.append(f"T{other}: {float(controller.Tool.Diameter):g} mm ball end")
+    lines.append(("tool " if len(tools) == 1 else "tools of the Job ") + ", ".join(tools)
+                 + "; the program is made for exactly this machine")
     return [line.replace("(", "[").replace(")", "]") for line in lines]
 
 
