@@ -10,6 +10,8 @@ heights, frames, machine output and G-code, is the Fermat finish's.
 
 from __future__ import annotations
 
+import json
+
 import FreeCAD
 import numpy as np
 
@@ -18,6 +20,7 @@ from ..core.finish.finishing import submesh
 from ..core.finish.rest import finish_rest
 from ..core.geometry.mesh import TriMesh
 from . import fermat_finish
+from .feature import add_properties
 from .fermat_finish import INPUTS, ObjectFermatFinish, make_plan, set_default_heights
 from .pathcompat import PathSetupSheet, choosing_tool_controller
 
@@ -35,8 +38,6 @@ class ObjectRestFinish(ObjectFermatFinish):
     DSCARVER_KIND = "RestFinish"
 
     def _add_properties(self, obj):
-        from .feature import add_properties
-
         super()._add_properties(obj)
         add_properties(obj, REST_INPUTS, [], {}, result_file=False)
 
@@ -79,8 +80,6 @@ class ObjectRestFinish(ObjectFermatFinish):
                              "pick the rest tool's controller (a smaller ball end)")
 
     def _store(self, obj, result, plan):
-        import json
-
         # finish_rest's counts travel in the timings; the report gives them as what they are.
         counts = {key: result.timings.pop(key, 0) for key in ("skipped_pieces", "skipped_area_mm2",
                                                                "surface_links", "trimmed_locations")}

@@ -391,13 +391,12 @@ def check_carve(sheet: dict, programs: dict, part: TriMesh, machine: Machine = M
         fixture = setup["fixture"]
         numbers = []
         runs, axes = program_runs(program, fixture["rotation"], fixture["translation"], radii, definition, numbers)
-        figures = program_figures(program, runs, axes, None, 0.0, machine, sharp_count)
-        # Each tool's gouge with its own ball.
-        depths = [0.0]
         if tools is not None:
             kept = [k for k, n in enumerate(numbers) if n in tools]
             runs, axes, numbers = [runs[k] for k in kept], [axes[k] for k in kept], [numbers[k] for k in kept]
-            figures = program_figures(program, runs, axes, None, 0.0, machine, sharp_count)
+        figures = program_figures(program, runs, axes, None, 0.0, machine, sharp_count)
+        # Each tool's gouge with its own ball.
+        depths = [0.0]
         for number in sorted(set(numbers)):
             mine = [r for r, n in zip(runs, numbers) if n == number]
             by_tool.setdefault(number, []).extend(mine)
