@@ -276,6 +276,9 @@ def cmd_carve(args) -> int:
 
     options = _carve_options(args)
     options.rest_tools = args.rest_tools
+    options.rough_tool, options.stock, options.allowance = args.rough_tool, args.stock, args.allowance
+    options.step_down, options.stepover, options.hold = args.step_down, args.stepover, args.hold
+    options.rough_feed = args.rough_feed
     options.accessibility.update(_analysis_values(args))
     options.setups.update(_setups_values(args))
     return _carve_and_write(args, args.mesh, lambda mesh, listener: carve_document(mesh, options, listener))
@@ -417,11 +420,13 @@ def cmd_measure(args) -> int:
 
 def cmd_verify(args) -> int:
     from .core.verify.simulation import VerifySettings, sheet_tools, verify
-    from .core.verify.stock import parse_stock
+    from .core.verify.stock import parse_stock, stock_from_sheet
 
     sheet, programs = _sheet_and_programs(args)
     part = _part_of_sheet(args, sheet)
-    stock = parse_stock(args.stock, part, lambda path: load_part(path, None))
+    read = lambda path: load_part(path, None)
+    stock = parse_stock(args.stock, part, read) if args.stock else \
+        stock_from_sheet(sheet.get("stock") or f"box:{DEFAULT_MARGIN:g}", part, read)
     settings = VerifySettings(spacing=args.dexel_spacing, sample_spacing=args.sample_spacing,
                               gouge_tolerance=args.gouge_tolerance, collision_tolerance=args.collision_tolerance)
     holder = {"stickout": args.stickout, "holder_diameter": args.holder_diameter, "holder_length": args.holder_length}
@@ -470,6 +475,29 @@ def number(low=None, high=None, above=True, unit="", integer=False):
         return value
     parse.__name__ = "number"
     return parse
+
+
+def add_roughing_arguments(parser) -> None:
+    from .core.rough.roughing import RoughSettings
+
+    rough = RoughSettings()
+    parser.add_argument("--rough-tool", type=LENGTH, default=None, metavar="D",
+                        help="rough each setup from the stock first, with a flat end mill of D mm (e.g. 6): "
+                             "Z-level adaptive clearing, the stock carried from setup to setup")
+    parser.add_argument("--stock", default="box:3", metavar="KIND",
+                        help="the stock roughing starts from: box:MARGIN (default box:3), cylinder:MARGIN or a "
+                             "closed mesh file in the part's coordinates")
+    parser.add_argument("--allowance", type=GAP, default=rough.allowance, metavar="MM",
+                        help=f"stock the roughing leaves on the part (default {rough.allowance:g})")
+    parser.add_argument("--step-down", type=LENGTH, default=rough.step_down, metavar="MM",
+                        help=f"depth between roughing levels (default {rough.step_down:g})")
+    parser.add_argument("--stepover", type=number(0.0, 1.0), default=rough.stepover, metavar="F",
+                        help=f"roughing engagement, a fraction of the diameter (default {rough.stepover:g})")
+    parser.add_argument("--hold", default=rough.hold, metavar="bottom:MM|none",
+                        help=f"the slab of the stock that clamps the part, kept up to the last setup that clamps "
+                             f"on it (default {rough.hold})")
+    parser.add_argument("--rough-feed", type=LENGTH, default=None, metavar="MM/MIN",
+                        help="the roughing's cutting feed (default: --feed)")
 
 
 def rest_tools(text):
@@ -613,6 +641,7 @@ def parser() -> argparse.ArgumentParser:
                        help="smaller ball ends (mm, largest first; D:FLUTES:SHANK for their flute length and "
                             "shank) that finish, after each setup's finishing, what the ball leaves above the "
                             "target, e.g. 2,1; each Job changes tools (T2, T3, ...)")
+    add_roughing_arguments(carve)
     add_setups_arguments(carve)
     carve.set_defaults(run=cmd_carve)
     finish = sub.add_parser("finish", help="finish one open surface (a height field along --axis), 3-axis")
@@ -651,8 +680,9 @@ def parser() -> argparse.ArgumentParser:
     check = sub.add_parser("verify", help="simulate a carve's programs on the stock, setup after setup: "
                            "remaining material, gouges, shank and holder collisions, rapids through material")
     add_sheet_arguments(check)
-    check.add_argument("--stock", default=f"box:{DEFAULT_MARGIN:g}", metavar="KIND",
-                       help="box:MARGIN (default box:3), cylinder:MARGIN (along Z), offset:MM (the part grown "
+    check.add_argument("--stock", default=None, metavar="KIND",
+                       help="the sheet's stock when it was carved with roughing, else box:MARGIN (default box:3), "
+                            "cylinder:MARGIN (along Z), offset:MM (the part grown "
                             "by MM, as roughing leaves it) or a closed mesh file in the part's coordinates")
     check.add_argument("--stickout", type=GAP, default=None, metavar="MM",
                        help="tool length out of the holder (default: the sheet's)")

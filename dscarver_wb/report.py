@@ -132,16 +132,37 @@ def carve(report: dict, out_dir: str, written: list) -> str:
                      f"lifted {patch['lifted_area_mm2']:.1f} mm^2  unmachinable {patch['unmachinable_area_mm2']:.1f} mm^2")
     if len(report.get("tools", [])) > 1:
         lines += tools(report["tools"])
+    if report.get("roughing"):
+        lines += roughing(report["roughing"])
     lines.append("  time    " + ", ".join(f"{k[:-2]} {v:.1f} s" for k, v in report["timings_s"].items()))
     lines += [f"  wrote {os.path.join(out_dir, name)}" for name in written]
     return "\n".join(lines)
 
 
 def tools(rows: list) -> list:
-    """Per tool of a carve: what it finishes, its path and its machining time."""
-    return [f"  T{row['tool']:<3d} {row['diameter']:g} mm ball end ({row['kind']}): {plural(row['operations'], 'operation')}, "
-            f"{row['area_mm2']:.1f} mm^2, {row['path_length_mm'] / 1000:.2f} m, {row['time_s'] / 60:.1f} min"
+    """Per tool of a carve: what it roughs or finishes, its path and its machining time."""
+    def what(row):
+        if row["kind"] == "rough":
+            return f"{row['diameter']:g} mm end mill (rough): {plural(row['operations'], 'operation')}, " \
+                   f"{row['removed_mm3'] / 1000:.1f} cm^3 removed"
+        return f"{row['diameter']:g} mm ball end ({row['kind']}): {plural(row['operations'], 'operation')}, " \
+               f"{row['area_mm2']:.1f} mm^2"
+    return [f"  T{row['tool']:<3d} {what(row)}, {row['path_length_mm'] / 1000:.2f} m, {row['time_s'] / 60:.1f} min"
             for row in rows]
+
+
+def roughing(entries: list) -> list:
+    """Per setup its roughing: levels, material removed and left, air cut, and what holds the part."""
+    lines = []
+    for r in entries:
+        lines.append(f"  {r['operation']}: {plural(r['levels'], 'level')}, {r['removed_mm3'] / 1000:.1f} cm^3 removed, "
+                     f"{r['stock_after_mm3'] / 1000:.1f} cm^3 of stock left, {100 * r['air_share']:.1f}% of the feed "
+                     f"in air, {r['time_s'] / 60:.1f} min")
+        hold = r["holding"]
+        if hold["face"] != "none":
+            lines.append(f"    holding: the stock's bottom {hold['height_mm']:g} mm "
+                         f"({'kept' if hold['kept'] else 'may be cut away'}); {hold['note']}")
+    return lines
 
 
 def rest(summary: dict, area: float) -> list:

@@ -20,7 +20,7 @@ from dscarver_wb.core.verify.planner import Machine
 
 PACKAGE = Path(__file__).resolve().parents[1] / "dscarver_wb"
 REPO = PACKAGE.parent
-STAGES = ["geometry", "access", "setups", "finish", "program", "verify", "samples"]
+STAGES = ["geometry", "access", "setups", "rough", "finish", "program", "verify", "samples"]
 FREECAD_MODULES = {"FreeCAD", "FreeCADGui", "Part", "Mesh", "Path", "PathScripts", "PySide", "pivy"}
 
 

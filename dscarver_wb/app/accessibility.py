@@ -47,6 +47,9 @@ INPUTS = [
      "long as needed)", 0.0),
     ("App::PropertyLength", "HolderDiameter", "Cutter", "Diameter of the tool holder (0: no holder)", 0.0),
     ("App::PropertyLength", "HolderLength", "Cutter", "Length of the holder up to the spindle nose", 0.0),
+    ("App::PropertyLength", "StockAllowance", "Cutter",
+     "Stock still standing on the part when it is finished (the roughing's allowance): shank and holder "
+     "are kept this far from the part", 0.0),
     ("App::PropertyInteger", "CellCount", "Sampling", "Number of surface cells (Voronoi cells)", _SETTINGS.cell_count),
     ("App::PropertyInteger", "DirectionCount", "Sampling", "Tool directions tried at each cell", _SETTINGS.direction_count),
     ("App::PropertyInteger", "OrientationCount", "Sampling", "Candidate object orientations", _SETTINGS.orientation_count),
@@ -96,6 +99,9 @@ class AccessibilityFeature(ResultFeature):
 
     # Inputs
     def cutter(self, obj) -> Cutter:
+        return self.bare_cutter(obj).with_allowance(getattr(obj, "StockAllowance", FreeCAD.Units.Quantity(0)).Value)
+
+    def bare_cutter(self, obj) -> Cutter:
         holder, holder_length = obj.HolderDiameter.Value, obj.HolderLength.Value
         if obj.ToolController is not None:
             cutter = cutter_from_tool_controller(obj.ToolController, holder, holder_length)

@@ -41,15 +41,28 @@ def ball_end_controller(document, diameter: float, flute_length: float, shank_di
                         length: float | None = None, feed: float = 500.0, plunge: float | None = None,
                         spindle: float = 12000.0, number: int = 1, name: str | None = None):
     """A tool controller with a ball-end ToolBit of FreeCAD's own library shape; feeds in mm/min."""
-    source = os.path.join(tool_bit_folder(), "Bit", "6mm_Ball_End.fctb")
-    label = name or f"TC: {diameter:g} mm ball end"
-    bit = new_tool_bit(document, source, "BallEnd")
-    bit.Label = f"{diameter:g} mm ball end"
+    return bit_controller(document, "6mm_Ball_End.fctb", "BallEnd", f"{diameter:g} mm ball end", diameter,
+                          flute_length, shank_diameter, length, feed, plunge, spindle, number, name)
+
+
+def end_mill_controller(document, diameter: float, flute_length: float, shank_diameter: float,
+                        length: float | None = None, feed: float = 500.0, plunge: float | None = None,
+                        spindle: float = 12000.0, number: int = 1, name: str | None = None):
+    """A tool controller with a flat end mill ToolBit of FreeCAD's own library shape (endmill)."""
+    return bit_controller(document, "5mm_Endmill.fctb", "Endmill", f"{diameter:g} mm end mill", diameter,
+                          flute_length, shank_diameter, length, feed, plunge, spindle, number, name)
+
+
+def bit_controller(document, library_file: str, bit_name: str, bit_label: str, diameter: float,
+                   flute_length: float, shank_diameter: float, length, feed, plunge, spindle, number, name):
+    source = os.path.join(tool_bit_folder(), "Bit", library_file)
+    bit = new_tool_bit(document, source, bit_name)
+    bit.Label = bit_label
     bit.Diameter = diameter
     bit.CuttingEdgeHeight = flute_length
     bit.ShankDiameter = shank_diameter
     bit.Length = length or max(flute_length + 20.0, 50.0)
-    controller = PathToolController.Create(label, tool=bit, toolNumber=number)
+    controller = PathToolController.Create(name or f"TC: {bit_label}", tool=bit, toolNumber=number)
     controller.HorizFeed = f"{feed} mm/min"
     controller.VertFeed = f"{plunge or feed / 2.0} mm/min"
     controller.SpindleSpeed = spindle

@@ -10,7 +10,9 @@ the programmed X, Y, Z are q, the tip in the table frame; with `machine` they ar
 Rx(A) Rz(C) q + (I - Rx(A)) d (d the pivot's y and z offsets). With 3-axis there are no rotary
 words: each distinct tool axis is a setup of its own, its fixture rotation turning that axis to +Z.
 Patch tool axes are given in model coordinates, tip to spindle; each patch names its tool (the
-sheet's `tools`) and its kind (finishing). Version 1 (no machine: the generic one, machine output)
+sheet's `tools`) and its kind (finishing, rest). With roughing the sheet holds the stock (its spec
+and, for a box or cylinder, its triangles in model coordinates) and per setup its roughing
+operations with the holding region. Version 1 (no machine: the generic one, machine output)
 is still read by `dscarver measure`.
 """
 
@@ -31,18 +33,20 @@ from ..core.finish.finishing import FinishSettings
 from ..core.finish.rest import rest_cutters
 from ..core.geometry.mesh import mesh_digest
 from ..core.program.settings import ProgramSettings
+from ..core.rough.roughing import RoughSettings
 from ..core.setups.kinematics import setup_frame
 from ..results import (ResultFolder, WriteError, disk_full, folder_size, full_disk_error, nearly_full, sync_file,
                        write_text)
 from . import accessibility, cam, fermat_finish, progress, setups
-from .rest import RestControllers, add_rest_operations
+from .rest import FIRST_REST_NUMBER, RestControllers, add_rest_operations
+from .rough import RoughControllers, add_rough_operations
 from .partmesh import mesh_to_feature
 from .pathcompat import set_job_post
 
 SHEET_FORMAT = "dscarver-setup-sheet/2"
 
 
-_CUTTER, _FINISH, _PROGRAM = Cutter(), FinishSettings(), ProgramSettings()   # the defaults
+_CUTTER, _FINISH, _PROGRAM, _ROUGH = Cutter(), FinishSettings(), ProgramSettings(), RoughSettings()   # the defaults
 
 
 @dataclass
@@ -63,6 +67,13 @@ class CarveOptions:
                                             # generic one of kinematics and post
     rest_tools: list = field(default_factory=list)      # [(diameter, flutes | None, shank | None)],
                                             # core.finish.rest.parse_rest_tools; largest first
+    rough_tool: float | None = None          # flat end mill diameter (mm); None: no roughing
+    stock: str = "box:3"                     # the first setup's stock (core.verify.stock.parse_stock)
+    allowance: float = _ROUGH.allowance
+    step_down: float = _ROUGH.step_down
+    stepover: float = _ROUGH.stepover        # x the roughing tool's diameter
+    hold: str = _ROUGH.hold                  # the holding region (core.rough.roughing.parse_hold)
+    rough_feed: float | None = None          # mm/min; None: the finishing feed
     accessibility: dict = field(default_factory=dict)   # extra Accessibility properties
     setups: dict = field(default_factory=dict)          # extra Setups properties
     finish: dict = field(default_factory=dict)          # extra Fermat Finish properties
@@ -72,6 +83,15 @@ class CarveOptions:
         self.program()
         PATTERNS.find(self.pattern)
         rest_cutters(self.rest_tools, self.cutter())
+        if self.rough_tool is not None:
+            self.rough_settings()
+
+    def rough_settings(self) -> RoughSettings | None:
+        """The roughing's settings, None when no roughing is asked."""
+        if self.rough_tool is None:
+            return None
+        return RoughSettings(tool_diameter=self.rough_tool, allowance=self.allowance, step_down=self.step_down,
+                             stepover=self.stepover, hold=self.hold)
 
     def program(self) -> ProgramSettings:
         return ProgramSettings(feed=self.feed, spindle=self.spindle, post=self.post, kinematics=self.kinematics)
@@ -92,7 +112,9 @@ class CarveOptions:
 
     def op_values(self) -> dict:
         """Finishing-operation properties these options set."""
-        return {"ScallopHeight": self.scallop, "Pattern": PATTERNS.prop(self.pattern), **self.finish}
+        rough = self.rough_settings()
+        standing = {"StockAllowance": rough.standing} if rough is not None else {}
+        return {"ScallopHeight": self.scallop, "Pattern": PATTERNS.prop(self.pattern), **standing, **self.finish}
 
     @property
     def flutes(self) -> float:
@@ -138,6 +160,7 @@ class Carving:
     timings: dict
     digest: str = ""            # core.geometry.mesh.mesh_digest of the part as carved
     rest: object = None         # app.rest.RestOutcome when rest tools were asked
+    roughs: list = field(default_factory=list)   # the DSCarver Rough ops, one per Job, in order
 
 
 def carve_document(mesh, options: CarveOptions, listener=None, name: str = "DSCarver") -> Carving:
@@ -165,6 +188,9 @@ def carve_part(document, part, options: CarveOptions, listener=None, model: str 
     timings = {}
     before = {o.Name for o in document.Objects}
     values = dict(options.accessibility)
+    rough = options.rough_settings()
+    if rough is not None:       # finishing runs over the stock the roughing leaves
+        values.setdefault("StockAllowance", rough.standing)
     if machine.rotary:   # the decomposition asks only for tool axes the table can reach
         values["TiltLimit"] = min(values.get("TiltLimit", 90.0), machine.max_tilt())
     try:
@@ -177,11 +203,26 @@ def carve_part(document, part, options: CarveOptions, listener=None, model: str 
         timings["setups_s"] = time.perf_counter() - started - timings["accessibility_s"]
         cutters = rest_cutters(options.rest_tools, analysis.Proxy.result(analysis).cutter)
         controllers = RestControllers(document, cutters, options)
+        roughing = RoughControllers(document, rough, FIRST_REST_NUMBER + len(cutters), options) if rough else None
+
+        def more_controllers(job):
+            controllers(job)
+            if roughing is not None:
+                roughing(job)
+
         jobs = cam.carve_jobs(document, decomposition, controller_factory(document, options),
-                              options.kinematics, machine, more_controllers=controllers, **options.op_values())
+                              options.kinematics, machine, more_controllers=more_controllers, **options.op_values())
+        roughs = []
+        if roughing is not None:
+            roughs = add_rough_operations(decomposition, jobs, roughing, options.stock,
+                                          Kinematics=KINEMATICS.prop(options.kinematics), Machine=machine.to_json(),
+                                          Allowance=rough.allowance, StepDown=rough.step_down,
+                                          StepOver=int(round(100 * rough.stepover)), HoldRegion=rough.hold)
         started = time.perf_counter()
-        recompute(document, [op for _, _, ops in jobs for op in ops], listener)
+        recompute(document, roughs + [op for _, _, ops in jobs for op in ops], listener)
         timings["toolpaths_s"] = time.perf_counter() - started
+        if roughs:
+            timings["rough_s"] = sum(float(json.loads(op.Report).get("seconds", 0.0)) for op in roughs)
         rest = None
         if cutters:
             rest = add_rest_operations(document, decomposition, jobs, cutters, controllers, recompute, listener,
@@ -193,7 +234,8 @@ def carve_part(document, part, options: CarveOptions, listener=None, model: str 
         if part.ViewObject is not None:
             part.ViewObject.Visibility = True
         raise
-    return Carving(document, part, analysis, decomposition, jobs, options, model or part.Label, timings, rest=rest)
+    return Carving(document, part, analysis, decomposition, jobs, options, model or part.Label, timings, rest=rest,
+                   roughs=roughs)
 
 
 def remove_added(document, before: set) -> None:
@@ -292,6 +334,11 @@ def setup_sheet(carving: Carving, names: ResultNames, scale_to: float | None = N
         tools.append({"number": entry["number"], "shape": "ballend", "diameter": float(cutter.diameter),
                       "flute_length": float(cutter.flute_length), "shank_diameter": float(cutter.shank_diameter),
                       **({k: v for k, v in tool.items() if k in holder}), "kind": "rest"})
+    rough = o.rough_settings() if carving.roughs else None
+    if rough is not None:
+        tools.append({"number": int(carving.roughs[0].ToolController.ToolNumber), "shape": "flat",
+                      "diameter": float(rough.tool_diameter), "flute_length": float(rough.flutes),
+                      "shank_diameter": float(rough.shank), "kind": "rough"})
     sheet = {"format": SHEET_FORMAT, "units": "mm", "model": os.path.basename(names.model_file),
              "model_sha256": carving.digest, "scale_to": scale_to,
              "kinematics": machine.kinematics, "output": machine.output, "machine": machine.as_dict(),
@@ -310,6 +357,14 @@ def setup_sheet(carving: Carving, names: ResultNames, scale_to: float | None = N
                                 "fixture": {"rotation": _matrix(plan.rotation),
                                             "translation": [float(v) for v in plan.translation]},
                                 "patches": patches})
+        if carving.roughs:
+            sheet["setups"][-1]["roughing"] = [roughing_entry(op, rough) for op in carving.roughs
+                                               if op.JobPlan == plan.name]
+    if carving.roughs:
+        from ..core.verify.stock import stock_to_sheet
+
+        root = carving.roughs[0]
+        sheet["stock"] = stock_to_sheet(root.Proxy.stock_shape(root), o.stock)
     if carving.analysis is not None:
         sheet["inaccessible_area_mm2"] = float(carving.analysis.InaccessibleArea.Value)
         sheet["unassigned_area_mm2"] = float(carving.setups.UnfinishedArea.Value)
@@ -318,6 +373,32 @@ def setup_sheet(carving: Carving, names: ResultNames, scale_to: float | None = N
     if carving.rest is not None:
         sheet["rest"] = rest_summary(carving.rest)
     return sheet
+
+
+def roughing_entry(op, rough: RoughSettings) -> dict:
+    """A setup's roughing in the sheet and the report: its tool, levels, what it removed, the air
+    it cut, and the holding region (what is clamped where)."""
+    from ..core.rough.roughing import clamps, parse_hold
+
+    report = json.loads(op.Report)
+    face, height = parse_hold(rough.hold)
+    plan = op.Proxy.frame(op)[1]
+    root = op.Proxy.first(op)
+    reference = root.Proxy.frame(root)[1].rotation
+    along = op.AlongFinish
+    fixture = along.Proxy.plan(along).rotation if along is not None else plan.rotation
+    return {"operation": op.Label, "tool": int(op.ToolController.ToolNumber), "levels": len(report["levels"]),
+            "along": "vertical" if along is None else along.Label, "a": float(plan.a), "c": float(plan.c),
+            "allowance_mm": rough.allowance, "step_down_mm": rough.step_down,
+            "feed_length_mm": report["cut_length_mm"], "removed_mm3": report["removed_mm3"],
+            "stock_after_mm3": report["stock_after_mm3"], "air_share": report["air_share"],
+            "time_s": report["time_s"],
+            "holding": {"region": rough.hold, "face": face, "height_mm": height, "kept": bool(op.KeepHold),
+                        "clamped_on_it": face != "none" and clamps(fixture, reference),
+                        "note": ("the stock is clamped by its holding slab" if face != "none"
+                                 and clamps(fixture, reference)
+                                 else "the holding slab cannot clamp this setup: hold the part by what the "
+                                      "earlier setups left (soft jaws or a fixture of your own)")}}
 
 
 def rest_summary(rest, triangles: bool = True) -> dict:
@@ -434,6 +515,14 @@ def _write_staged(carving: Carving, stage: str, names: ResultNames, listener, sc
               "programs": names.programs, "patch_list": patches}
     if carving.rest is not None:
         report["rest"] = rest_summary(carving.rest, triangles=False)
+    if carving.roughs:
+        rough = o.rough_settings()
+        report["roughing"] = [roughing_entry(op, rough) for op in carving.roughs]
+        report["tools"] = [{"tool": int(carving.roughs[0].ToolController.ToolNumber), "kind": "rough",
+                            "diameter": float(rough.tool_diameter), "operations": len(carving.roughs),
+                            "removed_mm3": sum(r["removed_mm3"] for r in report["roughing"]),
+                            "path_length_mm": sum(r["feed_length_mm"] for r in report["roughing"]),
+                            "time_s": sum(r["time_s"] for r in report["roughing"])}] + report["tools"]
     write_text(os.path.join(stage, names.report), json.dumps(report, indent=2))
     carving.document.saveAs(os.path.join(stage, names.document))
     check_document(os.path.join(stage, names.document), [op for _, _, ops in carving.jobs for op in ops])

@@ -68,6 +68,9 @@ INPUTS = [
      _DEFAULTS.heat_iterations),
     ("App::PropertyInteger", "RefineIterations", "Finish", "Path refinement iterations", _DEFAULTS.refine_iterations),
     ("App::PropertyLength", "PointSpacing", "Finish", "Distance between path points", _DEFAULTS.point_spacing),
+    ("App::PropertyLength", "StockAllowance", "Finish",
+     "Stock still standing on the part (the roughing's allowance): shank and holder are kept this far from "
+     "the part", 0.0),
     ("App::PropertyString", "Machine", "Machine",
      "The machine the program is for (a dscarver-machine/1 definition, JSON): output mode, pivot, "
      "travel limits, safe height; empty: the generic machine of Kinematics", ""),
@@ -180,7 +183,7 @@ class ObjectFermatFinish(PathOp.ObjectOp):
         if obj.ToolController is None:
             raise InputError("no tool controller is selected", obj.Label,
                              "pick a ball-end tool controller of the Job")
-        return cutter_from_tool_controller(obj.ToolController)
+        return cutter_from_tool_controller(obj.ToolController).with_allowance(obj.StockAllowance.Value)
 
     def surface_axis(self, obj) -> np.ndarray:
         """The Surface's unit tool axis; checks what plan() needs of the links and the axis without
@@ -427,15 +430,25 @@ def program_header(obj, machine: MachineDefinition) -> list:
     x, y, z = machine.rot_point
     lines.append(f"set G54 at the pivot (machine X{x:g} Y{y:g} Z{z:g}): the fixture frame of the setup sheet starts there"
                  if machine.rotary else "set G54 at the fixture origin of the setup sheet")
-    tools = [f"T{int(number)}: {diameter:g} mm ball end"]
+    tools = [f"T{int(number)}: {diameter:g} mm {tool_noun(tool)}"]
     job = PathUtils.findParentJob(obj)
     for controller in (getattr(getattr(job, "Tools", None), "Group", None) or []):
         other = int(getattr(controller, "ToolNumber", 0))
         if other != int(number) and getattr(controller, "Tool", None) is not None:
-            tools.append(f"T{other}: {float(controller.Tool.Diameter):g} mm ball end")
+            tools.append(f"T{other}: {float(controller.Tool.Diameter):g} mm {tool_noun(controller)}")
     lines.append(("tool " if len(tools) == 1 else "tools of the Job ") + ", ".join(tools)
                  + "; the program is made for exactly this machine")
     return [line.replace("(", "[").replace(")", "]") for line in lines]
+
+
+def tool_noun(controller) -> str:
+    """What a program's header calls the bit of a tool controller: ball end, end mill, ..."""
+    from .pathcompat import tool_shape
+
+    bit = getattr(controller, "Tool", None)
+    shape = tool_shape(bit) if bit is not None else "ballend"
+    return {"ballend": "ball end", "ballendmill": "ball end", "endmill": "end mill", "bullnose": "bull nose"}.get(
+        shape, shape)
 
 
 def SetupProperties():

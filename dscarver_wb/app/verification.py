@@ -5,8 +5,9 @@ material shown on the part.
 The setup sheet is the one `dscarver carve` writes (app.carve.setup_sheet's fields), made from the
 document: per Job its fixture (the Setups object's plan of that name), its program (posted to a
 temporary folder, as FreeCAD's Post command would write it), its ball end (the Job's tool
-controller) and the machine its operations were made for. The stock is the first Job's stock (as
-clamped in setup 1, taken back to model coordinates), or one of core.verify.stock's kinds.
+controller) and the machine its operations were made for. The stock is the one the roughing starts
+from when the Jobs rough, else the first Job's stock (as clamped in setup 1, taken back to model
+coordinates), or one of core.verify.stock's kinds.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from ..core.verify import gcode
 from ..core.verify.simulation import VerifySettings, sheet_tools, verify
 from ..core.verify.stock import mesh_stock, parse_stock
 from ..core.verify.planner import Machine
-from . import cam
+from . import cam, rough
 from .feature import kind
 from .partmesh import mesh_from_shape
 from .pathcompat import set_job_post
@@ -73,11 +74,18 @@ def document_sheet(setups_obj, folder: str):
         if plan is None or not ops:
             continue
         machine = machine or ops[0].Proxy.machine(ops[0])
-        scallop = scallop or float(ops[0].ScallopHeight.Value)
+        finishing = [op for op in ops if hasattr(op, "ScallopHeight")]
+        scallop = scallop or (float(finishing[0].ScallopHeight.Value) if finishing else None)
+        roughing = {op.ToolController.Name for op in ops if kind(op) == "Rough"}
         for controller in {op.ToolController.Name: op.ToolController for op in ops}.values():
+            number = int(getattr(controller, "ToolNumber", 1))
+            if controller.Name in roughing:
+                tools[number] = {"number": number, "shape": "flat", **rough.end_mill(controller), "kind": "rough"}
+                tools[number]["flute_length"] = tools[number]["flute_length"] or 3.0 * tools[number]["diameter"]
+                tools[number]["shank_diameter"] = tools[number]["shank_diameter"] or tools[number]["diameter"]
+                continue
             # The finishing ball and the rest tools (each its own number).
             cutter = cutter_from_tool_controller(controller)
-            number = int(getattr(controller, "ToolNumber", 1))
             tools[number] = {"number": number, "shape": "ballend", "diameter": cutter.diameter,
                              "flute_length": cutter.flute_length, "shank_diameter": cutter.shank_diameter}
             if holder["holder_diameter"] > 0 and holder["stickout"] > 0:
@@ -91,7 +99,7 @@ def document_sheet(setups_obj, folder: str):
                        "fixture": {"rotation": np.asarray(plan.rotation).tolist(),
                                    "translation": np.asarray(plan.translation).tolist()},
                        "patches": [{"name": op.Label, "tool": int(getattr(op.ToolController, "ToolNumber", 1))}
-                                   for op in ops]})
+                                   for op in ops if kind(op) != "Rough"]})
     if not setups:
         raise InputError("none of the Setups object's Jobs has a DSCarver operation", setups_obj.Label,
                          "make them with Carve, then verify")
@@ -126,7 +134,10 @@ def verify_setups(setups_obj, stock: str | None = None, settings: VerifySettings
     core.verify.simulation.Verification and the sheet."""
     with tempfile.TemporaryDirectory(prefix="dscarver-verify-") as folder:
         sheet, programs, part = document_sheet(setups_obj, folder)
-    if stock is None:
+    roughs = [op for job in setups_jobs(setups_obj) for op in job.Operations.Group if kind(op) == "Rough"]
+    if stock is None and roughs:    # the stock the roughing starts from
+        shape = roughs[0].Proxy.stock_shape(roughs[0])
+    elif stock is None:
         first = setups_obj.Document.getObject(sheet["setups"][0]["job"])
         shape = job_stock(first, sheet["setups"][0]) or parse_stock("box", part)
     else:

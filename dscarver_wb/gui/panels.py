@@ -348,7 +348,8 @@ class CarvePanel(FormPanel):
 
     UI = "carve.ui"
     NAMES = ("CutterDiameter", "FluteLength", "ShankDiameter", "RestTools", "ScallopHeight", "Feed", "Spindle",
-             "Pattern", "Kinematics", "Solver", "CellCount", "DirectionCount", "OrientationCount", "Machine")
+             "Pattern", "Kinematics", "Solver", "CellCount", "DirectionCount", "OrientationCount", "Machine",
+             "RoughTool", "Stock", "Allowance", "StepDown", "Hold")
     GENERIC = QT_TRANSLATE_NOOP("DSCarver", "(generic: the kinematics above)")
 
     def __init__(self, part):
@@ -369,7 +370,8 @@ class CarvePanel(FormPanel):
                          "Spindle": o.spindle, "Pattern": PATTERNS.label(o.pattern),
                          "Kinematics": KINEMATICS.prop(o.kinematics), "Solver": SOLVERS.prop(setups.solver),
                          "CellCount": access.cell_count, "DirectionCount": access.direction_count,
-                         "OrientationCount": access.orientation_count})
+                         "OrientationCount": access.orientation_count, "RoughTool": 0.0, "Stock": o.stock,
+                         "Allowance": o.allowance, "StepDown": o.step_down, "Hold": o.hold})
         self.watch()
 
     def options(self):
@@ -385,7 +387,9 @@ class CarvePanel(FormPanel):
                             feed=v["Feed"], spindle=v["Spindle"], rest_tools=parse_rest_tools(v["RestTools"]),
                             accessibility={"CellCount": v["CellCount"], "DirectionCount": v["DirectionCount"],
                                            "OrientationCount": v["OrientationCount"]},
-                            setups={"Solver": v["Solver"]})
+                            setups={"Solver": v["Solver"]}, rough_tool=v["RoughTool"] or None,
+                            stock=v["Stock"].strip() or "box:3", allowance=v["Allowance"], step_down=v["StepDown"],
+                            hold=v["Hold"].strip() or "none")
 
     def check(self):
         from ..core.access.accessibility import AccessibilitySettings

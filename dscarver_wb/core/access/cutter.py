@@ -12,6 +12,7 @@ holder's top, as CAM systems check them: choose a holder length that reaches the
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import asdict, dataclass
 
@@ -79,6 +80,14 @@ class Cutter:
     @property
     def diameter(self) -> float:
         return 2.0 * self.ball_radius
+
+    def with_allowance(self, allowance: float) -> "Cutter":
+        """The cutter as the checks against the part see it while `allowance` of stock still
+        stands on the part (after roughing): shank and holder wider by the allowance all round."""
+        if not allowance > 0:
+            return self
+        return dataclasses.replace(self, shank_diameter=self.shank_diameter + 2.0 * allowance,
+                                   holder_diameter=self.holder_diameter + 2.0 * allowance if self.has_holder else 0.0)
 
     @property
     def has_holder(self) -> bool:

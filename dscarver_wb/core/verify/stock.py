@@ -109,6 +109,66 @@ def parse_stock(text: str, part: TriMesh, read_mesh=None) -> StockShape:
     return mesh_stock(read_mesh(text), text)
 
 
+def box_mesh(low, high, name: str = "box") -> TriMesh:
+    """The closed box [low, high] as 12 outward triangles."""
+    x0, y0, z0 = low
+    x1, y1, z1 = high
+    V = np.array([[x0, y0, z0], [x1, y0, z0], [x1, y1, z0], [x0, y1, z0],
+                  [x0, y0, z1], [x1, y0, z1], [x1, y1, z1], [x0, y1, z1]], float)
+    F = np.array([[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7], [0, 1, 5], [0, 5, 4],
+                  [1, 2, 6], [1, 6, 5], [2, 3, 7], [2, 7, 6], [3, 0, 4], [3, 4, 7]])
+    return TriMesh(V, F, name)
+
+
+def framed_stock(text: str, part: TriMesh, rotation, translation, read_mesh=None) -> StockShape:
+    """The stock of `text` as it is clamped in a frame (q = rotation m + translation: the first
+    setup's): `box:MARGIN` and `cylinder:MARGIN` square to that frame's axes (the block's faces on
+    the table, a cylinder along its Z), as closed meshes in model coordinates; a mesh file as it is."""
+    kind, _, _ = text.partition(":")
+    if kind not in ("box", "cylinder"):
+        return parse_stock(text, part, read_mesh)
+    rotation, translation = np.asarray(rotation, float), np.asarray(translation, float)
+    framed = TriMesh(part.vertices @ rotation.T + translation, part.faces, part.name)
+    shape = parse_stock(text, framed)
+    if kind == "box":
+        box = box_mesh(shape.low, shape.high)
+        V, F = box.vertices, box.faces
+    else:
+        segments = 128
+        cx, cy = 0.5 * (shape.low[:2] + shape.high[:2])
+        angle = 2 * np.pi * np.arange(segments) / segments
+        ring = np.column_stack([cx + shape.radius * np.cos(angle), cy + shape.radius * np.sin(angle)])
+        V = np.vstack([np.column_stack([ring, np.full(segments, shape.low[2])]),
+                       np.column_stack([ring, np.full(segments, shape.high[2])]),
+                       [[cx, cy, shape.low[2]], [cx, cy, shape.high[2]]]])
+        i = np.arange(segments)
+        j = (i + 1) % segments
+        F = np.concatenate([np.stack([i, j, j + segments], 1), np.stack([i, j + segments, i + segments], 1),
+                            np.stack([np.full(segments, 2 * segments), j, i], 1),
+                            np.stack([np.full(segments, 2 * segments + 1), i + segments, j + segments], 1)])
+    model = (V - translation) @ rotation
+    return mesh_stock(TriMesh(model, F, text), f"{text}, square to the first setup's table")
+
+
+def stock_to_sheet(shape: StockShape, spec: str) -> dict:
+    """The stock as a setup sheet keeps it: its spec and, for a mesh, its triangles (model mm)."""
+    entry = {"spec": spec, "kind": shape.kind, "label": shape.label}
+    if shape.mesh is not None:
+        entry["vertices"] = np.round(shape.mesh.vertices, 6).tolist()
+        entry["faces"] = shape.mesh.faces.tolist()
+    return entry
+
+
+def stock_from_sheet(entry, part: TriMesh, read_mesh=None) -> StockShape:
+    """The stock of a setup sheet's `stock` entry (stock_to_sheet, or a plain spec)."""
+    if isinstance(entry, str):
+        return parse_stock(entry, part, read_mesh)
+    if "vertices" in entry:
+        return mesh_stock(TriMesh(np.asarray(entry["vertices"], float), np.asarray(entry["faces"], np.int64),
+                                  entry.get("spec", "stock")), entry.get("label", entry.get("spec", "stock")))
+    return parse_stock(entry["spec"], part, read_mesh)
+
+
 def default_spacing(cutter_radius: float) -> float:
     """Dexel spacing from the cutter: an eighth of its radius (0.25 mm for a 4 mm ball)."""
     return cutter_radius / 8.0
