@@ -26,9 +26,10 @@ from ..core.program.machine import MachineDefinition, default_machine, parse_mac
 from ..core.program.motion import APPROACH_MM, CUT, RAPID, finishing_moves, tracked
 from ..core.setups.kinematics import ac_angles, program_frame, setup_frame
 from . import progress
+from .camop import CamOperation, new_operation
 from .feature import add_properties, failed
 from .partmesh import mesh_from_object, mesh_from_shape
-from .pathcompat import Path, PathOp, PathSetupSheet, PathUtils, choosing_tool_controller
+from .pathcompat import Path, PathSetupSheet, PathUtils
 from .setups import placement
 from .toolbits import cutter_from_tool_controller
 
@@ -139,32 +140,11 @@ def make_plan(surface, part, axis, rotation, translation, a, c, kinematics, rota
                       fixture_rotation, fixture_translation, top, machine)
 
 
-class ObjectFermatFinish(PathOp.ObjectOp):
+class ObjectFermatFinish(CamOperation):
     DSCARVER_KIND = "FermatFinish"
-
-    def opFeatures(self, obj):
-        return PathOp.FeatureTool | PathOp.FeatureHeights | PathOp.FeatureCoolant
-
-    def initOperation(self, obj):
-        self._add_properties(obj)
-
-    def opOnDocumentRestored(self, obj):
-        self._add_properties(obj)
 
     def _add_properties(self, obj):
         add_properties(obj, INPUTS, RESULTS, ENUMERATIONS, result_file=False)
-
-    def opSetDefaultValues(self, obj, job):
-        # Heights are absolute Z in the program frame; set from the geometry by create().
-        for name in ("ClearanceHeight", "SafeHeight"):
-            obj.setExpression(name, None)
-
-    # 0.20 saves no proxy state; 1.x asks dumps/loads.
-    def dumps(self):
-        return None
-
-    def loads(self, state):
-        return None
 
     # --- inputs
     def settings(self, obj, M=None) -> FinishSettings:
@@ -477,16 +457,8 @@ def create(job, tool_controller, setups=None, patch: int = 1, surface=None, axis
     `surface` along `axis`; `values` set its inputs (ScallopHeight=0.02, Kinematics="3-Axis").
     Heights come from the part: clearance 5 mm above what clears it in the program frame, the
     plunge from 2 mm above the entry. Not recomputed yet."""
-    known = {entry[1] for entry in INPUTS}
-    unknown = sorted(set(values) - known)
-    if unknown:
-        raise InputError(f"'{unknown[0]}' is not a property of {TYPE_NAME}", name,
-                         "use one of: " + ", ".join(sorted(known)))
-    document = job.Document
-    obj = document.addObject("Path::FeaturePython", name)
-    with choosing_tool_controller(tool_controller):
-        obj.Proxy = ObjectFermatFinish(obj, OPERATION_NAME, job)
-    obj.ToolController = tool_controller
+    obj = new_operation(job, tool_controller, ObjectFermatFinish, OPERATION_NAME, TYPE_NAME, name,
+                        {entry[1] for entry in INPUTS}, values)
     obj.Setups, obj.Patch = setups, int(patch)
     obj.Surface = surface if surface is None or isinstance(surface, tuple) else (surface, [])
     obj.SurfaceAxis = FreeCAD.Vector(*map(float, axis))

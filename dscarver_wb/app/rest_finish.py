@@ -20,9 +20,10 @@ from ..core.finish.finishing import submesh
 from ..core.finish.rest import finish_rest
 from ..core.geometry.mesh import TriMesh
 from . import fermat_finish
+from .camop import new_operation
 from .feature import add_properties
 from .fermat_finish import INPUTS, ObjectFermatFinish, make_plan, set_default_heights
-from .pathcompat import PathSetupSheet, choosing_tool_controller
+from .pathcompat import PathSetupSheet
 
 TYPE_NAME = "DSCarver Rest Finish"
 OPERATION_NAME = "DSCarverRestFinish"
@@ -107,15 +108,8 @@ def create(job, tool_controller, setups, patch: int, faces, name: str = "RestFin
     """Add a rest finish to `job`: `faces` of the Setups' cell mesh along patch `patch`'s (1-based)
     axis and table, with `tool_controller` (a ball end smaller than the finishing's); `values`
     set other inputs (ScallopHeight, Kinematics, Machine, FlipA, CTurns). Not recomputed yet."""
-    known = {entry[1] for entry in INPUTS + REST_INPUTS}
-    unknown = sorted(set(values) - known)
-    if unknown:
-        raise InputError(f"'{unknown[0]}' is not a property of {TYPE_NAME}", name,
-                         "use one of: " + ", ".join(sorted(known)))
-    obj = job.Document.addObject("Path::FeaturePython", name)
-    with choosing_tool_controller(tool_controller):
-        obj.Proxy = ObjectRestFinish(obj, OPERATION_NAME, job)
-    obj.ToolController = tool_controller
+    obj = new_operation(job, tool_controller, ObjectRestFinish, OPERATION_NAME, TYPE_NAME, name,
+                        {entry[1] for entry in INPUTS + REST_INPUTS}, values)
     obj.Setups, obj.Patch = setups, int(patch)
     obj.RestFaces = [int(f) for f in faces]
     obj.FirstInProgram = False

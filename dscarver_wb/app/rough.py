@@ -28,7 +28,8 @@ from ..core.verify.stock import framed_stock, make_stock
 from . import cam, progress
 from .feature import add_properties, failed, kind
 from .fermat_finish import CLEARANCE_MARGIN_MM, TCP_ON, add_retract, program_header, switches_kinematics
-from .pathcompat import Path, PathOp, choosing_tool_controller
+from .camop import CamOperation, new_operation
+from .pathcompat import Path
 
 TYPE_NAME = "DSCarver Rough"
 OPERATION_NAME = "DSCarverRough"
@@ -86,27 +87,11 @@ def end_mill(controller) -> dict:
             "shank_diameter": value("ShankDiameter") or None}
 
 
-class ObjectRough(PathOp.ObjectOp):
+class ObjectRough(CamOperation):
     DSCARVER_KIND = "Rough"
 
-    def opFeatures(self, obj):
-        return PathOp.FeatureTool | PathOp.FeatureHeights | PathOp.FeatureCoolant
-
-    def initOperation(self, obj):
+    def _add_properties(self, obj):
         add_properties(obj, INPUTS, RESULTS, ENUMERATIONS, result_file=False)
-
-    def opOnDocumentRestored(self, obj):
-        add_properties(obj, INPUTS, RESULTS, ENUMERATIONS, result_file=False)
-
-    def opSetDefaultValues(self, obj, job):
-        for name in ("ClearanceHeight", "SafeHeight"):
-            obj.setExpression(name, None)
-
-    def dumps(self):
-        return None
-
-    def loads(self, state):
-        return None
 
     # --- inputs
     def settings(self, obj) -> RoughSettings:
@@ -280,15 +265,8 @@ def create(job, tool_controller, setups, plan_name: str, previous=None, name: st
            position: int = 0, **values):
     """Add a roughing operation to `job` (at `position` among its operations) for its plan
     `plan_name` of `setups`, along its vertical or along the finishing op `along`."""
-    known = {entry[1] for entry in INPUTS}
-    unknown = sorted(set(values) - known)
-    if unknown:
-        raise InputError(f"'{unknown[0]}' is not a property of {TYPE_NAME}", name,
-                         "use one of: " + ", ".join(sorted(known)))
-    obj = job.Document.addObject("Path::FeaturePython", name)
-    with choosing_tool_controller(tool_controller):
-        obj.Proxy = ObjectRough(obj, OPERATION_NAME, job)
-    obj.ToolController = tool_controller
+    obj = new_operation(job, tool_controller, ObjectRough, OPERATION_NAME, TYPE_NAME, name,
+                        {entry[1] for entry in INPUTS}, values)
     obj.Setups, obj.JobPlan, obj.Previous, obj.AlongFinish = setups, plan_name, previous, along
     for key, value in values.items():
         setattr(obj, key, value)
