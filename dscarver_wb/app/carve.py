@@ -386,7 +386,7 @@ def roughing_entry(op, rough: RoughSettings) -> dict:
     root = op.Proxy.first(op)
     reference = root.Proxy.frame(root)[1].rotation
     along = op.AlongFinish
-    fixture = along.Proxy.plan(along).rotation if along is not None else plan.rotation
+    fixture = plan.fixture       # the setup's, whatever axis the op roughs along
     return {"operation": op.Label, "tool": int(op.ToolController.ToolNumber), "levels": len(report["levels"]),
             "along": "vertical" if along is None else along.Label, "a": float(plan.a), "c": float(plan.c),
             "allowance_mm": rough.allowance, "step_down_mm": rough.step_down,
