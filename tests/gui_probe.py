@@ -158,12 +158,17 @@ def step_accessibility(out):
     out["message_fixed"] = panel.messages.label.text()
     out["ok_enabled_fixed"] = task_button(QtGui.QDialogButtonBox.Ok).isEnabled()
 
-    # OK starts the analysis; Esc during it, answered yes, cancels it.
-    def press_escape():
+    # OK starts the analysis; Esc during it, answered yes, cancels it. Each stage is an indicator of
+    # its own that FreeCAD shows after a short delay, so the status bar is sampled until one shows.
+    def press_escape(samples=[0]):
         bar = main_window().statusBar()
-        out["indicator_text"] = [bar.currentMessage()] + [w.text() for w in bar.findChildren(QtGui.QLabel) if w.isVisible()] \
-            + [b.text() for b in bar.findChildren(QtGui.QProgressBar)]
         bars = [b for b in main_window().findChildren(QtGui.QProgressBar) if b.isVisible()]
+        samples[0] += 1
+        if not bars and samples[0] < 60:
+            QtCore.QTimer.singleShot(100, press_escape)
+            return
+        out["indicator_text"] = [bar.currentMessage()] + [w.text() for w in bar.findChildren(QtGui.QLabel) if w.isVisible()] \
+            + [b.text() for b in bars]
         out["indicator_visible"] = bool(bars)
         QtGui.QApplication.postEvent(main_window(), QtGui.QKeyEvent(QtCore.QEvent.KeyPress, QtCore.Qt.Key_Escape,
                                                                     QtCore.Qt.NoModifier))
@@ -179,7 +184,7 @@ def step_accessibility(out):
         out["abort_question"] = box.text() if hasattr(box, "text") else repr(box)
         box.button(QtGui.QMessageBox.Yes).click()
 
-    QtCore.QTimer.singleShot(3500, press_escape)
+    QtCore.QTimer.singleShot(2000, press_escape)
     started = time.time()
     click_ok()
     out["cancelled_after_s"] = time.time() - started
