@@ -54,7 +54,10 @@ def active(name):
 def task_button(which):
     """The visible OK / Cancel button of the open task dialog."""
     for box in main_window().findChildren(QtGui.QDialogButtonBox):
-        button = box.button(which)
+        try:
+            button = box.button(which)
+        except RuntimeError:    # a closed dialog's box, deleted by Qt after findChildren listed it
+            continue
         if button is not None and button.isVisible():
             return button
     return None
