@@ -21,6 +21,7 @@
   <depend type="python">libigl</depend>
   <depend type="python">PyMaxflow</depend>
   <depend type="python">numba</depend>
+  <depend type="python">gmsh</depend>
   <content>
     <workbench>
       <name>DSCarver</name>

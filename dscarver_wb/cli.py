@@ -57,7 +57,8 @@ from .core.errors import DSCarverError, InputError, Interrupted
 from .core.finish.finishing import FinishSettings
 from .core.geometry import meshio, validation
 from .core.geometry.inspection import part_facts
-from .core.geometry.mesh import scaled_to
+from .core.geometry.cadmesh import CadMeshing
+from .core.geometry.mesh import TriMesh, scaled_to
 from .core.program.machine import find_machine, machine_names
 from .core.program.settings import ProgramSettings
 from .core.samples import models as sample_models
@@ -75,8 +76,16 @@ CUTTER, ACCESS, SETUPS, FINISH, PROGRAM, MACHINE = (Cutter(), AccessibilitySetti
 VERIFY = VerifySettings()
 
 
+def read_part(args, path: str | None = None) -> TriMesh:
+    """The part the command names (MESH, or --object of a document); a B-rep part (STEP, IGES,
+    BREP, a Part shape) meshed for the ball and scallop target the command was given."""
+    meshing = CadMeshing.for_cutter(getattr(args, "ball_diameter", 2 * CUTTER.ball_radius),
+                                    getattr(args, "scallop", FINISH.scallop))
+    return load_part(path or args.mesh, args.object, meshing)
+
+
 def cmd_inspect(args) -> int:
-    mesh = load_part(args.mesh, args.object)
+    mesh = read_part(args)
     if args.scale_to is not None:
         mesh = scaled_to(mesh, args.scale_to)
     if args.repair:
@@ -140,7 +149,7 @@ def _analysis_document(args):
     from .app import accessibility
     from .app.partmesh import mesh_to_feature
 
-    mesh = load_part(args.mesh, args.object)
+    mesh = read_part(args)
     if args.scale_to is not None:
         mesh = scaled_to(mesh, args.scale_to)
     cutter = Cutter.ball_end(args.ball_diameter, flute_length=args.flute_length, shank_diameter=args.shank_diameter)
@@ -252,7 +261,7 @@ def _carve_and_write(args, path: str, build) -> int:
     args.out = args.out or f"{stem}-carve"
     folder = ResultFolder(args.out, force=args.force)
     folder.check()
-    mesh = load_part(path, args.object)
+    mesh = read_part(args, path)
     if args.scale_to is not None:
         mesh = scaled_to(mesh, args.scale_to)
     listener = _progress_printer()
@@ -352,7 +361,8 @@ def _part_of_sheet(args, sheet: dict):
     the sheet was made for (its fingerprint, core.geometry.mesh.mesh_digest)."""
     from .core.geometry.mesh import mesh_digest
 
-    raw = load_part(args.mesh, args.object)
+    meshing = sheet.get("part_meshing")     # a B-rep part: meshed as carve meshed it
+    raw = load_part(args.mesh, args.object, CadMeshing(**meshing)) if meshing else read_part(args)
     part = scaled_to(raw, args.scale_to) if args.scale_to is not None else raw
     wanted = sheet.get("model_sha256")
     if not wanted or mesh_digest(part.vertices, part.faces) == wanted:
@@ -603,7 +613,8 @@ def parser() -> argparse.ArgumentParser:
                                   "finishing planning for 3+2-axis CNC, on FreeCAD")
     sub = top.add_subparsers(dest="command", required=True)
     inspect = sub.add_parser("inspect", help="validate a mesh and print its facts")
-    inspect.add_argument("mesh", help="an .stl, .obj, .off, .ply file, or a .FCStd document with --object")
+    inspect.add_argument("mesh", help="a mesh (.stl, .obj, .off, .ply), a CAD part (.step, .stp, .iges, .igs, .brep), "
+                              "or a .FCStd document with --object")
     inspect.add_argument("--object", help="the part's name or label inside a .FCStd document")
     inspect.add_argument("--scale-to", type=LENGTH, metavar="MM",
                          help="scale uniformly so the longest side is MM millimetres")
@@ -725,7 +736,8 @@ def add_report_arguments(command, picture: str) -> None:
 
 
 def add_accessibility_arguments(command) -> None:
-    command.add_argument("mesh", help="a closed mesh (.stl, .obj, .off, .ply) or a .FCStd with --object")
+    command.add_argument("mesh", help="a closed mesh (.stl, .obj, .off, .ply), a CAD solid (.step, .stp, .iges, .igs, "
+                              ".brep) or a .FCStd with --object")
     command.add_argument("--object", help="the part's name or label inside a .FCStd document")
     command.add_argument("--scale-to", type=LENGTH, metavar="MM", help="scale so the longest side is MM mm")
     add_cutter_arguments(command)

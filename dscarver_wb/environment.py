@@ -37,7 +37,7 @@ def resource(*parts: str) -> str:
 # pins them; Debian's apt brings numpy, scipy and matplotlib).
 REQUIRED = {"numpy": "numpy", "scipy": "scipy", "matplotlib": "matplotlib", "openmesh": "openmesh",
             "CGAL": "cgal", "embreex": "embreex", "igl": "libigl", "maxflow": "PyMaxflow",
-            "sksparse": "scikit-sparse", "numba": "numba"}
+            "sksparse": "scikit-sparse", "numba": "numba", "gmsh": "gmsh"}
 
 
 def missing_packages() -> list:

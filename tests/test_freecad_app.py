@@ -15,6 +15,7 @@ import Part
 
 from dscarver_wb.app.partmesh import mesh_from_object, mesh_from_shape, mesh_to_feature
 from dscarver_wb.core.errors import InputError
+from dscarver_wb.core.geometry.cadmesh import CadMeshing
 from dscarver_wb.core.geometry import validation
 from dscarver_wb.core.geometry.curvature import principal_curvatures
 from dscarver_wb.core.geometry.mesh import surface_area
@@ -54,7 +55,7 @@ class TestMeshesFromFreeCAD(FreeCADDocumentCase):
         sphere = self.doc.addObject("Part::Sphere", "Ball")
         sphere.Radius = 20.0
         self.doc.recompute()
-        mesh = mesh_from_object(sphere, deflection=0.01)
+        mesh = mesh_from_object(sphere)
         report = validation.validate(mesh)
         self.assertTrue(report.ok, [i.format() for i in report.issues])
         self.assertEqual(report.facts["genus"], 0)
@@ -66,13 +67,13 @@ class TestMeshesFromFreeCAD(FreeCADDocumentCase):
         torus = self.doc.addObject("Part::Torus", "Ring")
         torus.Radius1, torus.Radius2 = 25.0, 8.0
         self.doc.recompute()
-        report = validation.validate(mesh_from_object(torus, deflection=0.05))
+        report = validation.validate(mesh_from_object(torus, CadMeshing(max_edge=2.0, chord=0.05)))
         self.assertTrue(report.ok, [i.format() for i in report.issues])
         self.assertEqual(report.facts["genus"], 1)
 
     def test_an_open_face_is_reported_open(self):
         face = Part.makePlane(50, 40)
-        mesh = mesh_from_shape(face, "plate", 0.1)
+        mesh = mesh_from_shape(face, "plate", CadMeshing(max_edge=5.0))
         codes = validation.validate(mesh).codes()
         self.assertIn("open-boundary", codes)
         self.assertTrue(validation.validate(mesh, closed=False).ok)
@@ -106,6 +107,7 @@ class TestWorkbenchEnvironment(unittest.TestCase):
     def test_dependencies_import_in_this_interpreter(self):
         import CGAL.CGAL_Polygon_mesh_processing  # noqa: F401
         import embreex.rtcore_scene  # noqa: F401
+        import gmsh  # noqa: F401
         import igl  # noqa: F401
         import matplotlib  # noqa: F401
         import numba

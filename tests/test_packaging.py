@@ -28,8 +28,8 @@ def test_a_plain_clone_without_its_venv_says_what_is_missing_and_how_to_install_
                          text=True, cwd=str(tmp_path), env=env, timeout=120)
     text = run.stdout + run.stderr
     assert "Traceback" not in text, text[-3000:]
-    assert "DSCarver: 7 of its Python packages are not installed (openmesh, cgal, embreex, libigl, PyMaxflow, " \
-           "scikit-sparse, numba)" in text, text[-3000:]
+    assert "DSCarver: 8 of its Python packages are not installed (openmesh, cgal, embreex, libigl, PyMaxflow, " \
+           "scikit-sparse, numba, gmsh)" in text, text[-3000:]
     assert f"make -C {clone} setup" in text and "loaded" in text
 
 

@@ -26,6 +26,8 @@ from ..core.access.accessibility import Accessibility, AccessibilitySettings, an
 from ..core.access.cutter import Cutter
 from ..core.choices import SAMPLINGS
 from ..core.errors import InputError
+from ..core.finish.finishing import FinishSettings
+from ..core.geometry.cadmesh import CadMeshing
 from . import progress
 from .feature import ResultFeature, new_feature
 from .partmesh import mesh_from_object
@@ -127,7 +129,10 @@ class AccessibilityFeature(ResultFeature):
         if obj.Part is None:
             raise InputError("no part is linked", obj.Label, "set the Part property to a mesh or a Part shape")
         cutter = self.cutter(obj)
-        return analyse(mesh_from_object(obj.Part), cutter, self.settings(obj),
+        # A Part or PartDesign part is meshed for this ball at the default scallop target (the
+        # finishing ops work on this one mesh, so their scallop does not change it).
+        meshing = CadMeshing.for_cutter(2.0 * cutter.ball_radius, FinishSettings().scallop)
+        return analyse(mesh_from_object(obj.Part, meshing), cutter, self.settings(obj),
                        progress=lambda stage, fraction: progress.report(f"{obj.Label}: {stage}", fraction))
 
     def summary(self, obj, result: Accessibility) -> dict:

@@ -21,7 +21,7 @@ from __future__ import annotations
 import json
 import os
 import time
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 
 import FreeCAD
 import numpy as np
@@ -31,6 +31,7 @@ from ..core.choices import KINEMATICS, PATTERNS
 from ..core.errors import DSCarverError, InputError
 from ..core.finish.finishing import FinishSettings
 from ..core.finish.rest import rest_cutters
+from ..core.geometry.cadmesh import CadMeshing
 from ..core.geometry.mesh import mesh_digest
 from ..core.program.settings import ProgramSettings
 from ..core.rough.roughing import RoughSettings
@@ -159,8 +160,14 @@ class Carving:
     model: str
     timings: dict
     digest: str = ""            # core.geometry.mesh.mesh_digest of the part as carved
+    part_meshing: dict | None = None   # how a B-rep part was meshed (core.geometry.cadmesh), for measure/verify
     rest: object = None         # app.rest.RestOutcome when rest tools were asked
     roughs: list = field(default_factory=list)   # the DSCarver Rough ops, one per Job, in order
+
+
+def part_meshing(options: CarveOptions) -> CadMeshing:
+    """How a B-rep part is meshed for a carve: by its ball and scallop target."""
+    return CadMeshing.for_cutter(options.cutter_diameter, options.scallop)
 
 
 def carve_document(mesh, options: CarveOptions, listener=None, name: str = "DSCarver") -> Carving:
@@ -171,6 +178,8 @@ def carve_document(mesh, options: CarveOptions, listener=None, name: str = "DSCa
         part = mesh_to_feature(document, mesh, "Part")
         carving = carve_part(document, part, options, listener, mesh.name)
         carving.digest = mesh_digest(mesh.vertices, mesh.faces)
+        if mesh.face_groups is not None:
+            carving.part_meshing = asdict(part_meshing(options))
         return carving
     except Exception:
         FreeCAD.closeDocument(document.Name)   # never leave a half-built document behind
@@ -341,6 +350,7 @@ def setup_sheet(carving: Carving, names: ResultNames, scale_to: float | None = N
                       "shank_diameter": float(rough.shank), "kind": "rough"})
     sheet = {"format": SHEET_FORMAT, "units": "mm", "model": os.path.basename(names.model_file),
              "model_sha256": carving.digest, "scale_to": scale_to,
+             **({"part_meshing": carving.part_meshing} if carving.part_meshing else {}),
              "kinematics": machine.kinematics, "output": machine.output, "machine": machine.as_dict(),
              "tool": tool, "tools": tools,
              "scallop_height": float(o.scallop), "setups": []}

@@ -1,4 +1,6 @@
-"""Triangle meshes from FreeCAD objects: Mesh::Feature as it is, Part shapes through tessellation."""
+"""Triangle meshes from FreeCAD objects and CAD files: Mesh::Feature as it is; Part shapes (Part
+and PartDesign objects, STEP, IGES and BREP files read with FreeCAD's Part) meshed for machining by
+core.geometry.cadmesh, every triangle knowing its B-rep face, and their narrow features listed."""
 
 from __future__ import annotations
 
@@ -7,16 +9,17 @@ import os
 import numpy as np
 
 from ..core.errors import InputError
+from ..core.geometry.cadmesh import CadMeshing, mesh_brep_text
 from ..core.geometry.mesh import TriMesh, face_to_missing_vertex
 
-# Chord tolerance of the tessellation of Part shapes, mm: well below a 0.02 mm scallop target's
-# influence on planning, and coarse enough to keep meshes of 60 mm parts near 10^5 faces.
-DEFAULT_DEFLECTION_MM = 0.01
+CAD_FORMATS = ("step", "stp", "iges", "igs", "brep", "brp")
+# A stock is only simulated, never finished: the kernel's display tessellation at this chord is enough.
+STOCK_DEFLECTION_MM = 0.05
 
 
-def mesh_from_object(obj, deflection: float = DEFAULT_DEFLECTION_MM) -> TriMesh:
-    """The surface of a Mesh::Feature or of any object with a Part shape, in document mm,
-    with the object's placement applied."""
+def mesh_from_object(obj, meshing: CadMeshing | None = None) -> TriMesh:
+    """The surface of a Mesh::Feature or of any object with a Part shape (a Part feature, a
+    PartDesign Body, a compound of one solid), in document mm, with the object's placement applied."""
     label = getattr(obj, "Label", getattr(obj, "Name", "object"))
     if hasattr(obj, "Mesh") and hasattr(obj.Mesh, "Topology"):
         points, facets = obj.Mesh.Topology  # Topology is already placed in document coordinates
@@ -25,18 +28,107 @@ def mesh_from_object(obj, deflection: float = DEFAULT_DEFLECTION_MM) -> TriMesh:
     if shape is None:
         raise InputError(f"'{label}' is neither a mesh nor a Part shape", label,
                          "select a Mesh::Feature or a Part/PartDesign body")
-    return mesh_from_shape(shape, label, deflection)
+    return mesh_from_shape(shape, label, meshing)
 
 
-def mesh_from_shape(shape, label: str = "shape", deflection: float = DEFAULT_DEFLECTION_MM) -> TriMesh:
+def _check_shape(shape, label: str) -> None:
     if shape.isNull() or not shape.Faces:
         raise InputError(f"'{label}' has an empty shape with no faces", label,
                          "recompute the object, or select one that has a solid or surface")
-    if not deflection > 0:
-        raise InputError(f"the tessellation tolerance must be positive, got {deflection} mm", label,
-                         "give a chord tolerance such as 0.01 mm")
+    if len(shape.Solids) > 1:
+        raise InputError(f"'{label}' holds {len(shape.Solids)} solids; DSCarver machines one part at a time", label,
+                         "select one solid, or fuse them into one (Part > Boolean > Union)")
+
+
+def mesh_from_shape(shape, label: str = "shape", meshing: CadMeshing | None = None) -> TriMesh:
+    """The machining mesh of a Part shape: core.geometry.cadmesh on its BREP, each triangle's
+    B-rep face kept (TriMesh.face_groups, in the order of shape.Faces), narrow holes noted."""
+    _check_shape(shape, label)
+    meshing = meshing or CadMeshing()
+    body = shape.Solids[0] if len(shape.Solids) == 1 else shape
+    try:
+        cad = mesh_brep_text(body.exportBrepToString(), label, meshing)
+    except InputError as exc:
+        split = _split_closed_faces(body)
+        if "periodic surface" not in str(exc) or split is None:
+            raise
+        body = split
+        cad = mesh_brep_text(body.exportBrepToString(), label, meshing)
+    notes = cad.mesh.notes + tuple(narrow_holes(body, meshing.ball_diameter))
+    return TriMesh(cad.mesh.vertices, cad.mesh.faces, label, notes, cad.face_of_triangle)
+
+
+def _split_closed_faces(solid):
+    """`solid` with every face closed in both directions (a whole torus) cut in two by a plane
+    through its axis, as one solid again; None when it has no such face. gmsh cannot mesh a
+    surface whose only boundary is its own seams in some parametrisations (FreeCAD's Part::Torus)."""
+    import FreeCAD
+    import Part
+
+    closed = [f for f in solid.Faces if isinstance(f.Surface, Part.Toroid)]
+    if not closed:
+        return None
+    cutters = []
+    size = 4.0 * solid.BoundBox.DiagonalLength
+    for face in closed:
+        axis, centre = face.Surface.Axis, face.Surface.Center
+        normal = axis.cross(FreeCAD.Vector(1, 0, 0) if abs(axis.x) < 0.9 else FreeCAD.Vector(0, 1, 0)).normalize()
+        plane = Part.makePlane(size, size, centre, normal)
+        plane.translate(centre - plane.CenterOfMass)
+        cutters.append((plane, normal, centre))
+    pieces = solid.generalFuse([c[0] for c in cutters])[0]
+    in_a_cutter = lambda f: isinstance(f.Surface, Part.Plane) and any(
+        abs(f.normalAt(0, 0).dot(n)) > 1 - 1e-9 and abs((f.CenterOfMass - c).dot(n)) < 1e-6 for _, n, c in cutters)
+    faces = [f for piece in pieces.Solids for f in piece.Faces if not in_a_cutter(f)]
+    rebuilt = Part.makeSolid(Part.makeShell(faces))
+    return rebuilt if rebuilt.isValid() and abs(rebuilt.Volume - solid.Volume) < 1e-6 * max(solid.Volume, 1.0) else None
+
+
+def stock_mesh_from_shape(shape, label: str, deflection: float = STOCK_DEFLECTION_MM) -> TriMesh:
+    """A stock's surface by the kernel's own tessellation (a stock is simulated, never finished)."""
+    _check_shape(shape, label)
     points, facets = shape.tessellate(deflection)
     return _from_topology(points, facets, label, f"Part shape tessellated at {deflection:g} mm")
+
+
+def narrow_holes(shape, ball_diameter: float) -> list[str]:
+    """Report lines for the cylindrical holes and slots of `shape` narrower than the ball: no
+    ball of that size reaches into them, so they are features to drill or mill with a smaller tool."""
+    import Part
+
+    lines = []
+    for number, face in enumerate(shape.Faces, start=1):
+        surface = face.Surface
+        if not isinstance(surface, Part.Cylinder) or 2.0 * surface.Radius >= ball_diameter:
+            continue
+        u0, u1, v0, v1 = face.ParameterRange
+        u, v = 0.5 * (u0 + u1), 0.5 * (v0 + v1)
+        point, normal = face.valueAt(u, v), face.normalAt(u, v)
+        axis = surface.Axis.normalize()
+        towards_axis = surface.Center - point
+        towards_axis = towards_axis - axis * towards_axis.dot(axis)
+        if normal.dot(towards_axis) <= 0:     # material inside the cylinder: a boss, not a hole
+            continue
+        depth = abs(v1 - v0) if surface.Radius else 0.0
+        centre = face.CenterOfMass
+        lines.append(f"narrow feature: Face{number} is a hole or slot of diameter {2 * surface.Radius:.2f} mm, "
+                     f"{depth:.2f} mm deep, axis ({axis.x:.2f}, {axis.y:.2f}, {axis.z:.2f}) at "
+                     f"({centre.x:.2f}, {centre.y:.2f}, {centre.z:.2f}): narrower than the {ball_diameter:g} mm ball; "
+                     f"drill or mill it with a smaller tool")
+    return lines
+
+
+def read_cad(path: str):
+    """The shape of a STEP, IGES or BREP file, by FreeCAD's Part."""
+    import FreeCAD  # noqa: F401  (Part crashes when imported before FreeCAD has started)
+    import Part
+
+    try:
+        shape = Part.read(path)
+    except Exception as exc:   # OCC's readers raise Part.OCCError or Base errors
+        raise InputError(f"FreeCAD cannot read the CAD file ({exc})", path,
+                         "check that it is a complete STEP, IGES or BREP file; export it again") from None
+    return shape
 
 
 def _from_topology(points, facets, label: str, origin: str) -> TriMesh:
@@ -83,11 +175,12 @@ def check_arrays(mesh: TriMesh) -> None:
                          f"of {len(V)} vertices)", mesh.name, "the file is damaged: export the mesh again")
 
 
-def load_part(path: str, object_name: str | None = None) -> TriMesh:
-    """The part of a mesh file (core.geometry.meshio), or of object `object_name` (name or label)
-    of a FreeCAD document (.FCStd, opened and closed again)."""
+def load_part(path: str, object_name: str | None = None, meshing: CadMeshing | None = None) -> TriMesh:
+    """The part of a mesh file (core.geometry.meshio), of a CAD file (STEP, IGES, BREP), or of
+    object `object_name` (name or label) of a FreeCAD document (.FCStd, opened and closed again);
+    B-rep parts are meshed by `meshing`."""
     if path.lower().endswith(".fcstd"):
-        return _from_document(path, object_name)
+        return _from_document(path, object_name, meshing)
     if object_name:
         raise InputError("--object only applies to FreeCAD documents (.FCStd)", path,
                          "drop --object, or give a .FCStd file")
@@ -95,10 +188,13 @@ def load_part(path: str, object_name: str | None = None) -> TriMesh:
 
     if not os.path.exists(path):
         raise InputError("the file does not exist", path, "check the path")
+    if os.path.splitext(path)[1].lower().lstrip(".") in CAD_FORMATS:
+        name = os.path.splitext(os.path.basename(path))[0]
+        return mesh_from_shape(read_cad(path), name, meshing)
     return meshio.read_mesh(path)
 
 
-def _from_document(path: str, object_name: str | None) -> TriMesh:
+def _from_document(path: str, object_name: str | None, meshing: CadMeshing | None) -> TriMesh:
     import zipfile
 
     if not os.path.isfile(path):
@@ -131,6 +227,6 @@ def _from_document(path: str, object_name: str | None) -> TriMesh:
         obj = document.getObject(object_name) or next(iter(document.getObjectsByLabel(object_name)), None)
         if obj is None:
             raise InputError(f"no object named '{object_name}'", path, "choose one of: " + ", ".join(names))
-        return mesh_from_object(obj)
+        return mesh_from_object(obj, meshing)
     finally:
         FreeCAD.closeDocument(document.Name)

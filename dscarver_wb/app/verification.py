@@ -26,7 +26,7 @@ from ..core.verify.stock import mesh_stock, parse_stock
 from ..core.verify.planner import Machine
 from . import cam, rough
 from .feature import kind
-from .partmesh import mesh_from_shape
+from .partmesh import stock_mesh_from_shape
 from .pathcompat import set_job_post
 from .toolbits import cutter_from_tool_controller
 
@@ -120,7 +120,7 @@ def job_stock(job, sheet_setup: dict):
     shape = getattr(stock, "Shape", None)
     if shape is None or shape.isNull() or shape.Volume <= 0:
         return None
-    mesh = mesh_from_shape(shape, f"{job.Label}'s stock", 0.05)
+    mesh = stock_mesh_from_shape(shape, f"{job.Label}'s stock")
     rotation = np.asarray(sheet_setup["fixture"]["rotation"])
     translation = np.asarray(sheet_setup["fixture"]["translation"])
     return mesh_stock(TriMesh((mesh.vertices - translation) @ rotation, mesh.faces, name=mesh.name),

@@ -18,8 +18,8 @@ from scipy.spatial import cKDTree
 
 from ..errors import InputError
 from ..geometry import topology
-from ..geometry.mesh import TriMesh, barycentric_points, face_areas, face_centroids, face_normals
-from ..geometry.remesh import levels_for, subdivide
+from ..geometry.mesh import TriMesh, barycentric_points, edge_lengths, face_areas, face_centroids, face_normals
+from ..geometry.remesh import levels_for, split_long_edges, subdivide
 
 CANDIDATES_PER_SAMPLE = 5
 FACES_PER_CELL = 16        # refine until a cell holds about this many faces ...
@@ -127,12 +127,35 @@ def voronoi_cells(mesh: TriMesh, count: int, seed: int = 0) -> SurfaceCells:
     levels = min(levels_for(mesh, spacing / np.sqrt(FACES_PER_CELL), percentile=50.0), max(budget, 0))
     refined = subdivide(mesh, levels)
     cell_mesh, parent = refined.mesh, refined.parent_face
+    # Long edges the median missed (a CAD kernel's sliver fans) are split until no face is longer
+    # than half a cell, so every cell's site finds faces of its own around it.
+    longest = spacing / 2.0
+    if len(cell_mesh.faces) and edge_lengths(cell_mesh.vertices, cell_mesh.faces).max() > longest:
+        split = split_long_edges(cell_mesh, longest)
+        if split.mesh.n_faces <= MAX_CELL_MESH_FACES:
+            cell_mesh, parent = split.mesh, parent[split.parent_face]
     samples = blue_noise_samples(cell_mesh, count, seed)
     face_cell = _nearest_site_faces(cell_mesh, samples)
+    samples, face_cell = _without_empty_cells(samples, face_cell)
     areas = face_areas(cell_mesh.vertices, cell_mesh.faces)
+    count = len(samples.points)
     cell_area = np.bincount(face_cell, areas, minlength=count)
     return SurfaceCells(samples, cell_mesh, parent, face_cell, cell_area,
                         _cell_adjacency(cell_mesh, face_cell, count))
+
+
+def _without_empty_cells(samples: SurfaceSamples, face_cell: np.ndarray):
+    """Drop the sites that own no face. A face holds one site's claim, so where several sites fall
+    on one large face (a sliver fan of a CAD tessellation, more sites than the budget can refine
+    faces for), all but one own nothing; their cells would be empty, and nothing downstream has a
+    use for a cell without surface."""
+    owned = np.bincount(face_cell, minlength=len(samples.points)) > 0
+    if owned.all():
+        return samples, face_cell
+    renumber = np.cumsum(owned) - 1
+    kept = SurfaceSamples(samples.points[owned], samples.faces[owned], samples.bary[owned],
+                          samples.normals[owned], samples.radius)
+    return kept, renumber[face_cell]
 
 
 def _nearest_site_faces(mesh: TriMesh, samples: SurfaceSamples) -> np.ndarray:

@@ -21,6 +21,8 @@ class TriMesh:
     faces: np.ndarray
     name: str = "mesh"
     notes: tuple = field(default=())  # facts the reader established (e.g. STL welding), for reports
+    # (m,) the B-rep face each triangle lies on, for parts meshed from CAD (core.geometry.cadmesh)
+    face_groups: np.ndarray | None = None
 
     def __post_init__(self):
         V = np.ascontiguousarray(self.vertices, dtype=np.float64)
@@ -33,6 +35,12 @@ class TriMesh:
                              self.name, "triangulate polygons before building a TriMesh")
         object.__setattr__(self, "vertices", V)
         object.__setattr__(self, "faces", F)
+        if self.face_groups is not None:
+            groups = np.ascontiguousarray(self.face_groups, dtype=np.int64)
+            if groups.shape != (len(F),):
+                raise InputError(f"face groups must give one group per face ({len(F)}), got shape {groups.shape}",
+                                 self.name, "pass one B-rep face index per triangle")
+            object.__setattr__(self, "face_groups", groups)
 
     @property
     def n_vertices(self) -> int:
@@ -44,8 +52,11 @@ class TriMesh:
 
     def with_arrays(self, vertices=None, faces=None, note: str | None = None) -> "TriMesh":
         notes = self.notes + ((note,) if note else ())
+        # New faces lose the groups unless they are the same triangles (moved vertices only).
+        groups = self.face_groups if faces is None or (self.face_groups is not None and np.array_equal(faces, self.faces)) \
+            else None
         return TriMesh(self.vertices if vertices is None else vertices,
-                       self.faces if faces is None else faces, self.name, notes)
+                       self.faces if faces is None else faces, self.name, notes, groups)
 
 
 def face_to_missing_vertex(F: np.ndarray, vertex_count: int) -> int | None:

@@ -31,7 +31,7 @@ def read_mesh(path, name: str | None = None) -> TriMesh:
     ext = os.path.splitext(path)[1].lower().lstrip(".")
     if ext not in FORMATS:
         raise InputError(f"unknown mesh format '.{ext}'", path,
-                         "give an .stl, .obj, .off or .ply file, or export one from FreeCAD")
+                         "give an .stl, .obj, .off or .ply mesh, a .step, .iges or .brep part, or a .FCStd document")
     try:
         with open(path, "rb") as handle:
             data = handle.read()

@@ -63,6 +63,66 @@ def subdivide(mesh: TriMesh, levels: int) -> Refinement:
     return Refinement(mesh.with_arrays(V, F, note), parent, levels)
 
 
+def split_long_edges(mesh: TriMesh, max_edge: float) -> Refinement:
+    """Split every edge longer than `max_edge` at its midpoint, round after round, until none is:
+    refinement where the mesh needs it, not everywhere. A face with one, two or three sides split
+    becomes two, three or four faces (the split decision is per edge, so neighbours agree and the
+    mesh stays conforming); the surface does not move and every face knows its input face. A CAD
+    kernel's sliver fans, one 58 mm edge among 0.3 mm ones, become faces spread over the whole face
+    instead of one long triangle, at a fraction of what uniform subdivision would cost."""
+    from .topology import edge_table
+
+    _check_target(mesh, max_edge)
+    V, F = mesh.vertices, mesh.faces
+    parent = np.arange(len(F))
+    rounds = 0
+    while len(F):
+        table = edge_table(F)
+        ends = table.edges
+        long_edge = np.linalg.norm(V[ends[:, 0]] - V[ends[:, 1]], axis=1) > max_edge
+        if not long_edge.any():
+            break
+        if len(F) + 3 * int(long_edge.sum()) > MAX_FACES:
+            raise InputError(f"edges of at most {max_edge:g} mm would need more than {MAX_FACES:.0e} triangles",
+                             mesh.name, "ask for longer edges, or remesh the part first")
+        midpoint = np.full(len(ends), -1, np.int64)
+        midpoint[long_edge] = len(V) + np.arange(int(long_edge.sum()))
+        V = np.vstack([V, 0.5 * (V[ends[long_edge, 0]] + V[ends[long_edge, 1]])])
+        side_mid = midpoint[table.face_edges]            # (m, 3): midpoint of side j (corner j -> j+1)
+        split = side_mid >= 0
+        count = split.sum(axis=1)
+        pieces, owners = [F[count == 0]], [parent[count == 0]]
+        for splits in (1, 2, 3):
+            faces = np.flatnonzero(count == splits)
+            if not len(faces):
+                continue
+            # Rotate each face so that its pattern is canonical: one split on side 0, two on
+            # sides 0 and 1; three needs no rotation.
+            if splits == 1:
+                shift = np.argmax(split[faces], axis=1)
+            elif splits == 2:
+                shift = (np.argmin(split[faces], axis=1) + 1) % 3
+            else:
+                shift = np.zeros(len(faces), np.int64)
+            order = (shift[:, None] + np.arange(3)) % 3
+            c = np.take_along_axis(F[faces], order, axis=1)
+            m = np.take_along_axis(side_mid[faces], order, axis=1)
+            c0, c1, c2 = c.T
+            m01, m12, m20 = m.T
+            if splits == 1:
+                new = [(c0, m01, c2), (m01, c1, c2)]
+            elif splits == 2:
+                new = [(c0, m01, c2), (m01, m12, c2), (m01, c1, m12)]
+            else:
+                new = [(c0, m01, m20), (m01, c1, m12), (m20, m12, c2), (m01, m12, m20)]
+            pieces += [np.stack(t, axis=1) for t in new]
+            owners += [parent[faces]] * len(new)
+        F, parent = np.concatenate(pieces), np.concatenate(owners)
+        rounds += 1
+    note = f"long edges split to {max_edge:g} mm in {rounds} rounds" if rounds else None
+    return Refinement(mesh.with_arrays(V, F, note), parent, rounds)
+
+
 def levels_for(mesh: TriMesh, max_edge: float, percentile: float = 100.0) -> int:
     """Subdivisions needed so that edges up to the given percentile (all, by default) are at most
     `max_edge` long; each subdivision halves every edge."""

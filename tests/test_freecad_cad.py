@@ -1,0 +1,169 @@
+"""CAD parts as FreeCAD users make them: STEP and Part shapes meshed for machining (isotropic
+triangles, each knowing its B-rep face), the kernel's sliver tessellation handled by every stage,
+holes narrower than the ball reported, and a carve from STEP that measure reads back."""
+
+import json
+import os
+import subprocess
+import tempfile
+import unittest
+
+import FreeCAD
+import numpy as np
+import Part
+
+from dscarver_wb.app.partmesh import load_part, mesh_from_object, stock_mesh_from_shape
+from dscarver_wb.core.access.accessibility import AccessibilitySettings, analyse
+from dscarver_wb.core.access.cells import voronoi_cells
+from dscarver_wb.core.access.cutter import Cutter
+from dscarver_wb.core.geometry import topology, validation
+from dscarver_wb.core.geometry.cadmesh import CadMeshing
+from dscarver_wb.core.geometry.mesh import edge_lengths, face_areas, face_centroids
+from dscarver_wb.environment import VENV
+
+DSCARVER_COMMAND = os.path.join(VENV, "bin", "dscarver")
+
+
+def bracket(size=(60.0, 40.0, 20.0), fillet=2.0, hole_diameter=5.0):
+    """A block with filleted edges, a pocket in its top and two through holes (the issue's bracket)."""
+    x, y, z = size
+    solid = Part.makeBox(x, y, z)
+    solid = solid.makeFillet(fillet, solid.Edges)
+    solid = solid.cut(Part.makeBox(0.4 * x, 0.4 * y, 0.4 * z, FreeCAD.Vector(0.13 * x, 0.3 * y, 0.6 * z)))
+    for hole_x in (0.73 * x, 0.87 * x):
+        solid = solid.cut(Part.makeCylinder(hole_diameter / 2, 2 * z, FreeCAD.Vector(hole_x, 0.5 * y, -z / 2)))
+    return solid.removeSplitter()
+
+
+def min_angles(V, F):
+    """Smallest corner angle of every triangle, degrees."""
+    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    angles = []
+    for p, q, r in ((a, b, c), (b, c, a), (c, a, b)):
+        u, v = q - p, r - p
+        cosine = np.einsum("ij,ij->i", u, v) / (np.linalg.norm(u, axis=1) * np.linalg.norm(v, axis=1))
+        angles.append(np.degrees(np.arccos(np.clip(cosine, -1, 1))))
+    return np.min(angles, axis=0)
+
+
+class TestCadParts(unittest.TestCase):
+    def setUp(self):
+        self.folder = tempfile.TemporaryDirectory()
+        self.doc = FreeCAD.newDocument("CadParts")
+
+    def tearDown(self):
+        FreeCAD.closeDocument(self.doc.Name)
+        self.folder.cleanup()
+
+    def feature(self, shape):
+        feature = self.doc.addObject("Part::Feature", "Shape")
+        feature.Shape = shape
+        self.doc.recompute()
+        return feature
+
+    def test_step_round_trip_gives_a_closed_isotropic_mesh_that_keeps_every_face(self):
+        solid = bracket()
+        path = os.path.join(self.folder.name, "bracket.step")
+        solid.exportStep(path)
+        mesh = load_part(path)
+        report = validation.validate(mesh)
+        self.assertTrue(report.ok, [i.format() for i in report.issues])
+        self.assertEqual(report.facts["genus"], 2)                      # the two through holes
+        self.assertAlmostEqual(report.facts["volume"], solid.Volume, delta=1e-3 * solid.Volume)
+        # Every B-rep face is there, its triangles covering just its area.
+        step_shape = Part.read(path)
+        self.assertEqual(len(np.unique(mesh.face_groups)), len(step_shape.Faces))
+        area = np.bincount(mesh.face_groups, face_areas(mesh.vertices, mesh.faces))
+        np.testing.assert_allclose(area, [f.Area for f in step_shape.Faces], rtol=0.01)
+        # No slivers, no edge much beyond a quarter of the 4 mm ball (the kernel's own tessellation
+        # has edges from 0.003 to 58 mm on this part).
+        lengths = edge_lengths(mesh.vertices, mesh.faces)
+        self.assertLess(lengths.max(), 1.5)
+        self.assertGreater(np.percentile(min_angles(mesh.vertices, mesh.faces), 0.1), 15.0)
+        # The same part from the document meshes the same way, and a second read is identical.
+        again = load_part(path)
+        np.testing.assert_array_equal(again.faces, mesh.faces)
+        np.testing.assert_array_equal(again.vertices, mesh.vertices)
+
+    def test_a_body_in_a_document_is_meshed_from_its_shape_with_its_placement(self):
+        body = self.doc.addObject("PartDesign::Body", "Body")
+        body.BaseFeature = self.feature(bracket())
+        body.Placement = FreeCAD.Placement(FreeCAD.Vector(0, 0, 100), FreeCAD.Rotation())
+        self.doc.recompute()
+        mesh = mesh_from_object(body)
+        self.assertTrue(validation.validate(mesh).ok)
+        self.assertGreater(mesh.vertices[:, 2].min(), 99.0)
+        self.assertEqual(len(np.unique(mesh.face_groups)), len(body.Shape.Faces))
+
+    def test_the_kernels_sliver_tessellation_gets_a_cell_at_every_site_and_an_analysis(self):
+        # FreeCAD's default tessellation (what its STL export writes): long thin fans on the flats.
+        solid = bracket()
+        mesh = stock_mesh_from_shape(solid, "sliver bracket", 0.01)
+        lengths = edge_lengths(mesh.vertices, mesh.faces)
+        self.assertGreater(lengths.max() / np.median(lengths), 20)     # it is the sliver case
+        cells = voronoi_cells(mesh, 2000)
+        self.assertEqual(cells.count, 2000)
+        self.assertTrue((cells.cell_area > 0).all())
+        self.assertTrue(np.all(np.bincount(cells.face_cell, minlength=cells.count) > 0))
+        # It reaches as much as the machining mesh of the same solid does (the pocket's sharp
+        # corners and the holes' middles are out of reach of a 4 mm ball in both).
+        settings = AccessibilitySettings(cell_count=2000, direction_count=250, orientation_count=150)
+        sliver = analyse(mesh, Cutter(), settings)
+        machining = analyse(mesh_from_object(self.feature(solid)), Cutter(), settings)
+        self.assertGreater(sliver.accessible_area, 0.85 * sliver.total_area)
+        self.assertLess(abs(sliver.accessible_area / sliver.total_area
+                            - machining.accessible_area / machining.total_area), 0.03)
+
+    def test_a_pockets_planar_faces_stay_whole_and_flat_in_the_mesh(self):
+        block = Part.makeBox(40, 30, 15).cut(Part.makeBox(20, 14, 6, FreeCAD.Vector(10, 8, 9)))
+        mesh = mesh_from_object(self.feature(block))
+        groups = mesh.face_groups
+        for number, face in enumerate(block.Faces):
+            if not isinstance(face.Surface, Part.Plane):
+                continue
+            mine = np.flatnonzero(groups == number)
+            normal, origin = face.normalAt(0, 0), face.Vertexes[0].Point
+            distance = (mesh.vertices[mesh.faces[mine]].reshape(-1, 3) - np.array(origin)) @ np.array(normal)
+            self.assertLess(np.abs(distance).max(), 1e-6, f"Face{number + 1} left its plane")
+            count, _ = topology.face_components(mesh.faces[mine], mesh.n_vertices)
+            self.assertEqual(count, 1, f"Face{number + 1} is in {count} pieces")
+        floor = next(i for i, f in enumerate(block.Faces)
+                     if isinstance(f.Surface, Part.Plane) and abs(f.CenterOfMass.z - 9) < 1e-6)
+        centres = face_centroids(mesh.vertices, mesh.faces)[groups == floor]
+        self.assertTrue(np.all((centres[:, 0] > 10) & (centres[:, 0] < 30) & (centres[:, 1] > 8) & (centres[:, 1] < 22)))
+
+    def test_a_hole_narrower_than_the_ball_is_reported_as_a_feature_and_a_boss_is_not(self):
+        block = Part.makeBox(30, 30, 10)
+        block = block.cut(Part.makeCylinder(1.5, 30, FreeCAD.Vector(8, 15, -10)))    # 3 mm: narrower than 4
+        block = block.cut(Part.makeCylinder(3.0, 30, FreeCAD.Vector(20, 15, -10)))   # 6 mm: a ball fits
+        block = block.fuse(Part.makeCylinder(1.0, 5, FreeCAD.Vector(25, 25, 10))).removeSplitter()
+        mesh = mesh_from_object(self.feature(block), CadMeshing.for_cutter(4.0, 0.02))
+        features = [n for n in mesh.notes if n.startswith("narrow feature")]
+        self.assertEqual(len(features), 1, features)
+        self.assertIn("diameter 3.00 mm, 10.00 mm deep, axis (0.00, 0.00, 1.00)", features[0])
+        self.assertIn("at (8.00, 15.00, 5.00)", features[0])
+
+    def test_inspect_and_carve_take_a_step_file_and_measure_reads_it_back(self):
+        solid = Part.makeBox(24, 18, 8)
+        solid = solid.makeFillet(3.0, solid.Edges)
+        path = os.path.join(self.folder.name, "pad.step")
+        solid.exportStep(path)
+        inspect = subprocess.run([DSCARVER_COMMAND, "inspect", path], capture_output=True, text=True, cwd="/")
+        self.assertEqual(inspect.returncode, 0, inspect.stderr)
+        self.assertIn("meshed by gmsh", inspect.stdout)
+        self.assertIn("validation: OK", inspect.stdout)
+        out = os.path.join(self.folder.name, "pad-carve")
+        carve = subprocess.run([DSCARVER_COMMAND, "carve", path, "--cells", "400", "--directions", "250",
+                                "--orientations", "150", "--scallop", "0.15", "--heat-iterations", "2",
+                                "--refine-iterations", "5", "--point-spacing", "0.15", "--out", out],
+                               capture_output=True, text=True, cwd="/")
+        self.assertEqual(carve.returncode, 0, carve.stdout[-2000:] + carve.stderr[-2000:])
+        sheet_path = os.path.join(out, "pad-setups.json")
+        with open(sheet_path) as handle:
+            sheet = json.load(handle)
+        self.assertEqual(sheet["part_meshing"]["chord"], 0.15 / 4)
+        measure = subprocess.run([DSCARVER_COMMAND, "measure", sheet_path, path], capture_output=True, text=True,
+                                 cwd="/")
+        self.assertEqual(measure.returncode, 0, measure.stdout[-2000:] + measure.stderr[-2000:])
+        self.assertIn("gouge", measure.stdout)
+
