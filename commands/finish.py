@@ -54,7 +54,8 @@ def finish_setups(setups) -> list:
                            shank_diameter=cutter.shank_diameter)
     document.openTransaction("Fermat finish")
     try:
-        built = cam.carve_jobs(document, setups, controller_factory(document, options), "xyzac-trt")
+        built = cam.carve_jobs(document, setups, controller_factory(document, options), "xyzac-trt",
+                               flat_pattern=options.flat_pattern)
     except Exception:
         document.abortTransaction()
         raise

@@ -243,6 +243,7 @@ def _carve_options(args):
     machine = find_machine(args.machine, [resource("machines")]) if getattr(args, "machine", None) else None
     return CarveOptions(machine=machine, cutter_diameter=args.ball_diameter, flute_length=args.flute_length,
                         shank_diameter=args.shank_diameter, scallop=args.scallop, pattern=args.pattern,
+                        flat_pattern=getattr(args, "flat_pattern", FINISH.flat_pattern),
                         post=args.post,
                         kinematics=getattr(args, "kinematics", KINEMATICS.key("3-axis")), feed=args.feed,
                         spindle=args.spindle,
@@ -645,6 +646,10 @@ def parser() -> argparse.ArgumentParser:
                            "spiral finishing of every patch, programs from FreeCAD's post, setup sheet")
     add_accessibility_arguments(carve)
     add_finishing_arguments(carve)
+    carve.add_argument("--flat-pattern", choices=PATTERNS.keys, default=FINISH.flat_pattern,
+                       help="pattern of a patch that is one flat face square to its tool axis (a CAD part's "
+                            f"top, a pocket floor; default {FINISH.flat_pattern}: straight passes at the "
+                            "flat gap)")
     carve.add_argument("--kinematics", choices=KINEMATICS.keys, default=PROGRAM.kinematics,
                        help="table-tilting A/C machine, or 3-axis with a fixture per tool axis "
                             f"(default {PROGRAM.kinematics})")

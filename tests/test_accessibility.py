@@ -85,8 +85,13 @@ def test_overhang_is_not_reached_from_above_but_from_below():
     clear_of_stem = underside & (np.abs(sites[:, 0] - 15.0) > 8.5) & (sites[:, 1] > 3) & (sites[:, 1] < 17)
     assert result.reached_from((0, 0, -1))[clear_of_stem].all()
     # Tilted a few degrees, the machine's 90 degree tilt lets the cutter in from the side, under
-    # the cap's rim: the sampled orientation nearest to vertical already reaches some of it.
-    assert result.cell_orientations[underside, up_index(result)].any()
+    # the cap's rim: the uniformly sampled orientation nearest to vertical already reaches some of
+    # it. Exactly vertical (offered because the tee has planes) reaches none of it.
+    sampled = len(result.orientations) - result.counts["feature_directions"]
+    nearest = int(np.argmax(result.orientations[:sampled] @ [0.0, 0.0, 1.0]))
+    assert result.cell_orientations[underside, nearest].any()
+    assert result.counts["feature_directions"] >= 6
+    assert not result.cell_orientations[underside, up_index(result)].any()
 
 
 def test_unreachable_cells_are_reported_with_area_place_and_reason(slot):

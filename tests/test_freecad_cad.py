@@ -162,8 +162,61 @@ class TestCadParts(unittest.TestCase):
         with open(sheet_path) as handle:
             sheet = json.load(handle)
         self.assertEqual(sheet["part_meshing"]["chord"], 0.15 / 4)
+        # The pad's flat top and bottom are patches of their own, cut with straight passes.
+        with open(os.path.join(out, "pad-report.json")) as handle:
+            report = json.load(handle)
+        flat = [p for p in report["patch_list"] if p.get("pattern") == "zigzag"]
+        self.assertEqual(len(flat), 2, report["patch_list"])
         measure = subprocess.run([DSCARVER_COMMAND, "measure", sheet_path, path], capture_output=True, text=True,
                                  cwd="/")
         self.assertEqual(measure.returncode, 0, measure.stdout[-2000:] + measure.stderr[-2000:])
         self.assertIn("gouge", measure.stdout)
 
+
+
+class TestCadSetups(unittest.TestCase):
+    def test_the_bracket_is_set_up_from_its_top_and_its_bottom(self):
+        from dscarver_wb.core.setups.decomposition import decompose
+
+        mesh = mesh_from_shape_of(bracket())
+        result = analyse(mesh, Cutter(), AccessibilitySettings(cell_count=1000, direction_count=400,
+                                                               orientation_count=300))
+        self.assertGreaterEqual(result.counts["feature_directions"], 6)
+        decomposition = decompose(result)
+        ups = sorted(tuple(np.round(s.up, 6)) for s in decomposition.setups)
+        self.assertEqual(ups, [(0.0, 0.0, -1.0), (0.0, 0.0, 1.0)])    # square to the top and the bottom
+        tilt = [np.degrees(np.arccos(np.clip(p.machine_axis[2], -1, 1))) for p in decomposition.patches]
+        area = [result.cells.cell_area[p.cells].sum() for p in decomposition.patches]
+        self.assertLess(np.average(tilt, weights=area), 30.0)          # the sideways covers: 77-83 degrees
+
+
+    def test_a_pockets_floor_and_the_blocks_top_are_each_one_flat_patch_cut_square(self):
+        from dscarver_wb.core.geometry.features import planar_regions
+        from dscarver_wb.core.setups.decomposition import decompose
+
+        block = Part.makeBox(40, 30, 15)
+        block = block.makeFillet(2.0, [e for e in block.Edges if e.BoundBox.ZMin > 14.9])
+        block = block.cut(Part.makeBox(20, 14, 6, FreeCAD.Vector(10, 8, 9.01))).removeSplitter()
+        mesh = mesh_from_shape_of(block)
+        result = analyse(mesh, Cutter(), AccessibilitySettings(cell_count=800, direction_count=300,
+                                                               orientation_count=200))
+        decomposition = decompose(result)
+        regions = planar_regions(mesh.vertices, mesh.faces)
+        cells = result.cells
+        for height in (15.0, 9.01):        # the top, the pocket's floor
+            region = next(r for r in range(regions.count) if regions.normals[r][2] > 0.999 and abs(
+                mesh.vertices[mesh.faces[regions.face_region == r]][:, :, 2].mean() - height) < 1e-6)
+            faces = np.flatnonzero(regions.face_region[cells.parent_face] == region)
+            patches = np.unique(decomposition.face_patch()[faces])
+            patches = patches[patches >= 0]        # the floor's strip along its sharp walls: no ball fits
+            self.assertEqual(len(patches), 1, f"the plane at z = {height} is in patches {patches}")
+            patch = decomposition.patches[patches[0]]
+            self.assertTrue(patch.flat)
+            np.testing.assert_allclose(patch.axis, [0, 0, 1], atol=1e-9)
+            self.assertEqual((patch.a_deg, round(patch.c_deg, 6) % 360.0), (0.0, 0.0))
+
+
+def mesh_from_shape_of(shape):
+    from dscarver_wb.app.partmesh import mesh_from_shape
+
+    return mesh_from_shape(shape, "bracket")

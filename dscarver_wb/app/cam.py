@@ -17,7 +17,7 @@ import FreeCAD
 import numpy as np
 from scipy.spatial import ConvexHull
 
-from ..core.choices import KINEMATICS, POSTS
+from ..core.choices import KINEMATICS, PATTERNS, POSTS
 from ..core.errors import InputError
 from ..core.setups.kinematics import program_frame
 from . import fermat_finish
@@ -169,14 +169,16 @@ def table_sequence(decomposition, patches: list, machine) -> list:
 
 
 def carve_jobs(document, setups_obj, controller_factory, kinematics: str, machine=None, more_controllers=None,
-               **op_values) -> list:
+               flat_pattern: str | None = None, **op_values) -> list:
     """One Job per plan with one finishing operation per patch; `controller_factory(job_name)` makes
     each new Job's tool controller; `machine` (core.program.machine.MachineDefinition, default the
     generic one of `kinematics`) chooses each patch's table solution and the programs' output. A
     Job made earlier for the same Setups object and plan is reused (with its ball-end tool
     controller of the analysed diameter) and patches it already finishes are skipped;
     `more_controllers(job)` adds further tool controllers to each Job before any operation
-    exists (adding one recomputes the document). Returns [(JobPlan, job, [new ops])]."""
+    exists (adding one recomputes the document); a patch that is one flat face square to its axis
+    (core.setups.decomposition.Patch.flat) gets `flat_pattern` (a PATTERNS key) when one is given.
+    Returns [(JobPlan, job, [new ops])]."""
     from ..core.program.machine import default_machine
 
     machine = machine or default_machine(kinematics, "linuxcnc")
@@ -212,11 +214,14 @@ def carve_jobs(document, setups_obj, controller_factory, kinematics: str, machin
         todo = [k for k in plan.patches if k + 1 not in done]
         positions = table_sequence(decomposition, todo, machine) if machine.rotary else [(False, 0)] * len(todo)
         for n, (k, (flip, turns)) in enumerate(zip(todo, positions)):
+            values = dict(op_values)
+            if flat_pattern and decomposition.patches[k].flat:
+                values["Pattern"] = PATTERNS.prop(flat_pattern)
             op = fermat_finish.create(job, controller, setups=setups_obj, patch=k + 1,
                                       name=f"{plan.name}Patch{k + 1}", label_suffix=suffix,
                                       Kinematics=KINEMATICS.prop(kinematics), Machine=machine.to_json(),
                                       FlipA=flip, CTurns=turns, FirstInProgram=n == 0 and not done,
-                                      **op_values)
+                                      **values)
             ops.append(op)
         built.append((plan, job, ops))
     return built

@@ -60,6 +60,7 @@ class CarveOptions:
     shank_diameter: float | None = None
     scallop: float = _FINISH.scallop
     pattern: str = _FINISH.pattern          # a key of core.choices.PATTERNS
+    flat_pattern: str = _FINISH.flat_pattern    # ... for a patch that is one flat face square to its axis
     post: str = _PROGRAM.post
     kinematics: str = _PROGRAM.kinematics
     feed: float = _PROGRAM.feed             # mm/min, the paper's cutting feed
@@ -83,6 +84,7 @@ class CarveOptions:
         """The InputError these options would fail with (the panel asks as the user types)."""
         self.program()
         PATTERNS.find(self.pattern)
+        PATTERNS.find(self.flat_pattern)
         rest_cutters(self.rest_tools, self.cutter())
         if self.rough_tool is not None:
             self.rough_settings()
@@ -220,7 +222,8 @@ def carve_part(document, part, options: CarveOptions, listener=None, model: str 
                 roughing(job)
 
         jobs = cam.carve_jobs(document, decomposition, controller_factory(document, options),
-                              options.kinematics, machine, more_controllers=more_controllers, **options.op_values())
+                              options.kinematics, machine, more_controllers=more_controllers,
+                              flat_pattern=options.flat_pattern, **options.op_values())
         roughs = []
         if roughing is not None:
             roughs = add_rough_operations(decomposition, jobs, roughing, options.stock,
@@ -326,6 +329,11 @@ class ResultNames:
         return self.programs + [self.sheet, self.report, self.document]
 
 
+def _pattern_of(op) -> dict:
+    """{"pattern": key} of a finishing op (a rest op's passes have no choice of pattern)."""
+    return {"pattern": PATTERNS.key(op.Pattern)} if hasattr(op, "Pattern") else {}
+
+
 def setup_sheet(carving: Carving, names: ResultNames, scale_to: float | None = None) -> dict:
     o = carving.options
     ops = [op for _, _, job_ops in carving.jobs for op in job_ops]
@@ -362,7 +370,7 @@ def setup_sheet(carving: Carving, names: ResultNames, scale_to: float | None = N
                             "a": float(op.AAngle.Value), "c": float(op.CAngle.Value),
                             "faces": int(report["faces"]), "area_mm2": float(report["area_mm2"]),
                             "tool": int(getattr(op.ToolController, "ToolNumber", number)),
-                            "kind": report.get("kind", "finishing")})
+                            **_pattern_of(op), "kind": report.get("kind", "finishing")})
         sheet["setups"].append({"name": plan.name, "program": names.program(k),
                                 "fixture": {"rotation": _matrix(plan.rotation),
                                             "translation": [float(v) for v in plan.translation]},
@@ -500,6 +508,7 @@ def _write_staged(carving: Carving, stage: str, names: ResultNames, listener, sc
         for op in ops:
             r = json.loads(op.Report)
             patches.append({"name": op.Label, "job": plan.name, "kind": r.get("kind", "finishing"),
+                            **_pattern_of(op),
                             "tool": int(getattr(op.ToolController, "ToolNumber", 1)),
                             "path_length_mm": r["path_length_mm"],
                             "cutting_runs": r["cutting_runs"], "points": r["points"],

@@ -40,6 +40,7 @@ from scipy.sparse.csgraph import connected_components
 from ..errors import InputError, MeshError
 from ..timing import Stopwatch
 from ..geometry import validation
+from ..geometry.features import feature_directions
 from ..geometry.mesh import TriMesh, face_normals, longest_side, vertex_normals
 from ..geometry.spatial import NearestPoints, RayScene
 from .cells import SurfaceCells, SurfaceSamples, voronoi_cells
@@ -478,8 +479,13 @@ def analyse(mesh: TriMesh, cutter: Cutter, settings: AccessibilitySettings = Acc
     counts["probes"] = len(probes.points)
     lap("ball fit")
 
-    directions = sphere_directions(settings.direction_count, "uniform")
-    orientations = sphere_directions(settings.orientation_count, settings.sampling, settings.seed)
+    # A part with planes is also offered their normals and the axis directions (core.geometry.
+    # features): the flat face cut square and the setup a machinist would choose, not their
+    # nearest uniform sample a few degrees off.
+    extra = feature_directions(mesh.vertices, mesh.faces)
+    directions = np.vstack([sphere_directions(settings.direction_count, "uniform"), extra])
+    orientations = np.vstack([sphere_directions(settings.orientation_count, settings.sampling, settings.seed), extra])
+    counts["feature_directions"] = len(extra)
     cone = np.cos(np.radians(settings.cone_angle)) + ANGLE_EPS
     tilt = np.cos(np.radians(settings.tilt_limit)) + ANGLE_EPS
     within = directions @ orientations.T > tilt

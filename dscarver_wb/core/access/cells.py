@@ -3,7 +3,9 @@
 Samples: Poisson-disk sample elimination (Yuksel 2015) from area-uniform random candidates, which
 gives exactly the requested count with blue-noise spacing. Cells: every face of a (refined) copy
 of the mesh goes to the sample nearest along the surface, by one multi-source Dijkstra over the dual
-graph; so the cells tile the surface exactly and their areas sum to the mesh area.
+graph; so the cells tile the surface exactly and their areas sum to the mesh area. On a part with
+planar regions (a CAD part, core.geometry.features) the dual graph is cut along the planes' edges
+and the sharp edges, and every piece it falls into gets a site: no cell straddles a feature edge.
 """
 
 from __future__ import annotations
@@ -13,17 +15,19 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import dijkstra
+from scipy.sparse.csgraph import connected_components, dijkstra
 from scipy.spatial import cKDTree
 
 from ..errors import InputError
 from ..geometry import topology
+from ..geometry.features import planar_regions
 from ..geometry.mesh import TriMesh, barycentric_points, edge_lengths, face_areas, face_centroids, face_normals
 from ..geometry.remesh import levels_for, split_long_edges, subdivide
 
 CANDIDATES_PER_SAMPLE = 5
 FACES_PER_CELL = 16        # refine until a cell holds about this many faces ...
 MAX_CELL_MESH_FACES = 1_500_000   # ... unless the refined mesh would exceed this
+SHARP_EDGE_DEG = 30.0       # faces meeting at more than this are across a sharp edge
 
 
 @dataclass(frozen=True)
@@ -135,7 +139,10 @@ def voronoi_cells(mesh: TriMesh, count: int, seed: int = 0) -> SurfaceCells:
         if split.mesh.n_faces <= MAX_CELL_MESH_FACES:
             cell_mesh, parent = split.mesh, parent[split.parent_face]
     samples = blue_noise_samples(cell_mesh, count, seed)
-    face_cell = _nearest_site_faces(cell_mesh, samples)
+    barrier = _feature_barrier(mesh, cell_mesh, parent)
+    if barrier is not None:
+        samples = _a_site_in_every_piece(cell_mesh, samples, barrier)
+    face_cell = _nearest_site_faces(cell_mesh, samples, barrier)
     samples, face_cell = _without_empty_cells(samples, face_cell)
     areas = face_areas(cell_mesh.vertices, cell_mesh.faces)
     count = len(samples.points)
@@ -158,16 +165,66 @@ def _without_empty_cells(samples: SurfaceSamples, face_cell: np.ndarray):
     return kept, renumber[face_cell]
 
 
-def _nearest_site_faces(mesh: TriMesh, samples: SurfaceSamples) -> np.ndarray:
+def _feature_barrier(mesh: TriMesh, cell_mesh: TriMesh, parent: np.ndarray) -> np.ndarray | None:
+    """(m, 2) pairs of adjacent faces of `cell_mesh` that no cell may join across: the boundaries
+    of the part's planar regions (core.geometry.features) and its sharp edges, for a part that
+    has planes (a CAD part); None for one without (a scan keeps the paper's cells). Cells then
+    never straddle the edge of a flat face, so a flat face is a union of whole cells."""
+    regions = planar_regions(mesh.vertices, mesh.faces)
+    if regions.count == 0:
+        return None
+    region = regions.face_region[parent]
+    a, b = _dual_pairs(cell_mesh.faces)
+    normals = face_normals(cell_mesh.vertices, cell_mesh.faces)
+    sharp = np.einsum("ij,ij->i", normals[a], normals[b]) < np.cos(np.radians(SHARP_EDGE_DEG))
+    cut = (region[a] != region[b]) | sharp
+    return np.stack([a[cut], b[cut]], axis=1)
+
+
+def _dual_pairs(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    dual = topology.face_adjacency(F).tocoo()
+    upper = dual.row < dual.col
+    return dual.row[upper], dual.col[upper]
+
+
+def _a_site_in_every_piece(mesh: TriMesh, samples: SurfaceSamples, barrier: np.ndarray) -> SurfaceSamples:
+    """`samples` plus one site (at the centroid of its largest face) in every piece the barrier
+    cuts the surface into that holds none: a narrow fillet between two flat faces gets its own
+    cells instead of no cell at all."""
+    a, b = _dual_pairs(mesh.faces)
+    m = len(mesh.faces)
+    blocked = np.zeros(len(a), dtype=bool)
+    if len(barrier):
+        keys = a * m + b
+        blocked = np.isin(keys, np.minimum(barrier[:, 0], barrier[:, 1]) * m + np.maximum(barrier[:, 0], barrier[:, 1]))
+    graph = sp.csr_matrix((np.ones(int((~blocked).sum())), (a[~blocked], b[~blocked])), shape=(m, m))
+    _, piece = connected_components(graph, directed=False)
+    empty = np.setdiff1d(np.unique(piece), piece[samples.faces])
+    if not len(empty):
+        return samples
+    areas = face_areas(mesh.vertices, mesh.faces)
+    order = np.lexsort((-areas, piece))                      # by piece, largest face first
+    first = order[np.r_[True, piece[order][1:] != piece[order][:-1]]]
+    faces = first[np.isin(piece[first], empty)]
+    bary = np.full((len(faces), 3), 1.0 / 3.0)
+    points = barycentric_points(mesh.vertices, mesh.faces, faces, bary)
+    normals = face_normals(mesh.vertices, mesh.faces)[faces]
+    return SurfaceSamples(np.vstack([samples.points, points]), np.r_[samples.faces, faces],
+                          np.vstack([samples.bary, bary]), np.vstack([samples.normals, normals]), samples.radius)
+
+
+def _nearest_site_faces(mesh: TriMesh, samples: SurfaceSamples, barrier: np.ndarray | None = None) -> np.ndarray:
     """Nearest site of every face by one multi-source Dijkstra over the dual graph (face centroids
-    joined across shared edges). Each face's predecessor in the shortest-path tree has the same
-    source, so every cell is one edge-connected piece."""
+    joined across shared edges, except across the `barrier` pairs). Each face's predecessor in the
+    shortest-path tree has the same source, so every cell is one edge-connected piece."""
     V, F = mesh.vertices, mesh.faces
     m, count = len(F), len(samples.points)
     centroids = face_centroids(V, F)
-    dual = topology.face_adjacency(F).tocoo()
-    upper = dual.row < dual.col
-    a, b = dual.row[upper], dual.col[upper]
+    a, b = _dual_pairs(F)
+    if barrier is not None and len(barrier):
+        keys = np.minimum(barrier[:, 0], barrier[:, 1]) * m + np.maximum(barrier[:, 0], barrier[:, 1])
+        keep = ~np.isin(a * m + b, keys)
+        a, b = a[keep], b[keep]
     length = np.linalg.norm(centroids[a] - centroids[b], axis=1)
     # Virtual nodes m..m+count stand for the sites, each joined to the face it lies on.
     site_node = np.arange(m, m + count)

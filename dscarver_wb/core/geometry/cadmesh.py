@@ -80,6 +80,7 @@ def mesh_brep_text(brep: str, name: str, meshing: CadMeshing = CadMeshing()) -> 
 
 
 def mesh_brep_file(path: str, name: str, meshing: CadMeshing = CadMeshing()) -> CadMesh:
+    """Mesh the shape of a BREP (or STEP) file with gmsh as the module doc says."""
     import gmsh
 
     meshing.check(name)

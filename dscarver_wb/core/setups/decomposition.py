@@ -17,10 +17,15 @@ The paper's section 4, on the cells of an accessibility result:
    cells join a neighbouring patch (of any setup) whose axis suits them, or are reported.
 5. Boundaries are smoothed (a cell whose boundary lies mostly along another patch moves there when
    that patch's axis and setup suit it), patches are kept connected.
+   On a part with planes (a CAD part, core.geometry.features), each plane that a setup cuts
+   square (its normal free for most of its cells, within the setup's tilt) then becomes a flat
+   patch of its own along its normal, and the rest is tidied again.
 6. The cover with the fewest patches wins; ties go to the smaller area-weighted tool tilt (in 5
    degree steps: what a machinist feels), then to the shorter, flatter boundary (sum of length *
    (1 + |curvature| * spacing)). Alternative covers are tried with much overlap and from
-   opposite sides.
+   opposite sides, and, for a part with planes, covers by its plane normals and axis
+   directions; there the planar area no setup faces (a flat patch along the setup's vertical;
+   in 5% steps) counts before the patches.
 Output: setups (orientation, frame), each with connected patches (cells, faces, tool axis as a
 vector and as A/C angles); every reachable cell is in exactly one patch or reported.
 """
@@ -38,6 +43,7 @@ from scipy.sparse.csgraph import connected_components, dijkstra
 from ..access.accessibility import ANGLE_EPS, Accessibility
 from ..choices import SOLVERS
 from ..errors import InputError
+from ..geometry.features import PlanarRegions, planar_regions
 from ..timing import Stopwatch
 from . import heightfield
 from .graphcut import FORBIDDEN, alpha_expansion
@@ -81,6 +87,7 @@ class Patch:
     a_deg: float                # table-tilting A/C positions (kinematics.ac_angles)
     c_deg: float
     area: float                 # mm^2
+    flat: bool = False          # one planar region of the part, square to the axis: a flat pattern suits it
 
 
 @dataclass
@@ -141,7 +148,7 @@ class Decomposition:
                            for s in self.setups],
             "patch_list": [{"setup": p.setup, "cells": int(len(p.cells)), "area": p.area,
                             "axis": p.axis.tolist(), "machine_axis": p.machine_axis.tolist(),
-                            "a_deg": p.a_deg, "c_deg": p.c_deg} for p in self.patches],
+                            "a_deg": p.a_deg, "c_deg": p.c_deg, "flat": p.flat} for p in self.patches],
             "inaccessible_area": self.accessibility.inaccessible_area,
             "unassigned_area": float(area[self.unassigned()].sum()),
             "settings": asdict(self.settings),
@@ -184,8 +191,9 @@ class Decomposition:
         setups = [_make_setup(accessibility, s["orientation_index"]) for s in meta["setups"]]
         for setup, s in zip(setups, meta["setups"]):
             setup.patches = s["patches"]
+        regions = planar_regions(accessibility.mesh.vertices, accessibility.mesh.faces)
         patches = [_make_patch(accessibility, setups, p["setup"], np.flatnonzero(cell_patch == k),
-                               p["axis_index"]) for k, p in enumerate(meta["patches"])]
+                               p["axis_index"], regions) for k, p in enumerate(meta["patches"])]
         return cls(accessibility, DecompositionSettings(**meta["settings"]), setups, patches, cell_patch,
                    HeightFields(data["hf_region"], data["hf_direction"]), cover, meta["solutions"],
                    meta["timings"])
@@ -197,12 +205,27 @@ def _make_setup(acc: Accessibility, orientation: int) -> Setup:
     return Setup(int(orientation), up.copy(), rotation, translation, [])
 
 
-def _make_patch(acc: Accessibility, setups: list, setup: int, cells: np.ndarray, axis_index: int) -> Patch:
+FLAT_AXIS_DEG = 0.5    # a planar patch whose normal is this close to its axis is cut flat
+FLAT_SHARE = 0.5       # a plane is cut square when that reaches at least this share of it
+
+
+def _make_patch(acc: Accessibility, setups: list, setup: int, cells: np.ndarray, axis_index: int,
+                regions: PlanarRegions) -> Patch:
     axis = acc.directions[axis_index]
     machine = setups[setup].rotation @ axis
     a, c = ac_angles(machine)
     return Patch(int(setup), cells, int(axis_index), axis.copy(), machine, a, c,
-                 float(acc.cells.cell_area[cells].sum()))
+                 float(acc.cells.cell_area[cells].sum()), bool(_is_flat(acc, cells, axis, regions)))
+
+
+def _is_flat(acc: Accessibility, cells: np.ndarray, axis: np.ndarray, regions: PlanarRegions) -> bool:
+    """All the patch lies in one planar region of the part whose normal is the tool axis."""
+    if regions.count == 0 or not len(cells):
+        return False
+    faces = np.isin(acc.cells.face_cell, cells)
+    region = np.unique(regions.face_region[acc.cells.parent_face[faces]])
+    return bool(len(region) == 1 and region[0] >= 0
+                and float(regions.normals[region[0]] @ axis) > np.cos(np.radians(FLAT_AXIS_DEG)))
 
 
 class _CellGraph:
@@ -260,19 +283,28 @@ def decompose(acc: Accessibility, settings: DecompositionSettings = Decompositio
     else:
         greedy = greedy_cover(acc.cell_orientations[rows], area)
         cover = Cover(greedy, [], greedy, False, 0.0, (len(rows), len(acc.orientations)))
+    cover.alternatives.extend(_feature_covers(acc, rows, cover))
     lap("cover")
     best = None
     solutions = []
+    regions = planar_regions(acc.mesh.vertices, acc.mesh.faces)
     for k, chosen in enumerate(cover.solutions):
         report("patches", k / len(cover.solutions))
         cell_setup = _integrate(acc, hf, chosen, graph, settings)
         patch_setup, patch_axis, cell_patch = _patches(acc, hf, cell_setup, chosen, graph, settings)
+        if regions.count:
+            cell_patch, patch_setup, patch_axis = _flat_faces(acc, chosen, patch_setup, patch_axis, cell_patch,
+                                                              regions, graph, settings)
         score = graph.boundary_score(cell_patch)
         solutions.append({"orientations": [int(o) for o in chosen], "patches": len(patch_axis),
                           "boundary": score})
         tilt = _mean_tilt(acc, chosen, patch_setup, patch_axis, cell_patch)
         solutions[-1]["mean_tilt_deg"] = tilt
-        key = (len(patch_axis), round(tilt / 5.0), score)
+        # A CAD part's planes faced by a setup count first (in steps of 5% of their area): the
+        # setups a machinist would choose, square to the large flat faces; then the fewest patches.
+        unfaced = _unfaced_plane_share(acc, chosen, patch_setup, patch_axis, cell_patch, regions)
+        solutions[-1]["planes_not_faced"] = unfaced
+        key = (round(unfaced * 20.0), len(patch_axis), round(tilt / 5.0), score)
         if best is None or key < best[0]:
             best = (key, chosen, patch_setup, patch_axis, cell_patch)
     lap("patches")
@@ -280,9 +312,103 @@ def decompose(acc: Accessibility, settings: DecompositionSettings = Decompositio
     setups = [_make_setup(acc, o) for o in chosen]
     patches = []
     for k, (s, axis) in enumerate(zip(patch_setup, patch_axis)):
-        patches.append(_make_patch(acc, setups, s, np.flatnonzero(cell_patch == k), axis))
+        patches.append(_make_patch(acc, setups, s, np.flatnonzero(cell_patch == k), axis, regions))
         setups[s].patches.append(k)
     return Decomposition(acc, settings, setups, patches, cell_patch, hf, cover, solutions, timings)
+
+
+FEATURE_COVERS = 4     # covers by the part's plane normals and axes tried besides the solver's
+
+
+def _feature_covers(acc: Accessibility, rows: np.ndarray, cover: Cover) -> list:
+    """Covers of the minimum's size made of the part's feature orientations (plane normals and
+    axis directions, the last ones core.access offers): a machinist sets a CAD part up square to
+    its faces, and the solver's alternatives, all equally few, rarely land on them exactly. Up to
+    FEATURE_COVERS pairs, the most opposite first; only when the minimum is two setups."""
+    extra = int(acc.counts.get("feature_directions", 0))
+    if cover.size != 2 or extra < 2:
+        return []
+    first = len(acc.orientations) - extra
+    reach = acc.cell_orientations[rows][:, first:]
+    ups = acc.orientations[first:]
+    pairs = [(float(ups[i] @ ups[j]), first + i, first + j) for i in range(extra) for j in range(i + 1, extra)
+             if (reach[:, i] | reach[:, j]).all()]
+    known = {tuple(sorted(c)) for c in cover.solutions}
+    found = []
+    for _, i, j in sorted(pairs):
+        if (i, j) not in known and len(found) < FEATURE_COVERS:
+            found.append([i, j])
+    return found
+
+
+def _flat_faces(acc, chosen, patch_setup, patch_axis, cell_patch, regions: PlanarRegions, graph, settings):
+    """Every planar region of a CAD part that one setup machines square (its normal a free tool
+    direction for all its cells, within the setup's tilt) becomes a patch of its own with that
+    axis, in the setup that held most of it: a flat face whole, cut with a flat pattern, its
+    edges patch boundaries. What the patches it came out of keep is tidied as usual (pieces
+    become patches, specks join a neighbour that can take them)."""
+    cells = acc.cells
+    # The region of each cell: its faces' (cells do not straddle a region's edge, core.access.cells).
+    face_region = regions.face_region[cells.parent_face]
+    cell_region = np.full(cells.count, -1)
+    cell_region[cells.face_cell] = face_region
+    cell_patch, patch_setup, patch_axis = cell_patch.copy(), list(patch_setup), list(patch_axis)
+    tilt = np.cos(np.radians(acc.settings.tilt_limit)) + ANGLE_EPS
+    for r in range(regions.count):
+        axis = int(np.argmax(acc.directions @ regions.normals[r]))
+        if float(acc.directions[axis] @ regions.normals[r]) < np.cos(np.radians(FLAT_AXIS_DEG)):
+            continue
+        region = np.flatnonzero(cell_region == r)
+        # The cells cut square: all but those the square tool cannot reach (a pocket floor's
+        # strip along its walls), if they are most of the face.
+        members = region[acc.cell_directions[region, axis]]
+        area = cells.cell_area
+        if not len(members) or area[members].sum() < FLAT_SHARE * area[region].sum():
+            continue
+        holders = np.bincount([patch_setup[k] for k in cell_patch[members] if k >= 0], minlength=len(chosen))
+        setups = [i for i in np.argsort(-holders, kind="stable")
+                  if acc.directions[axis] @ acc.orientations[chosen[i]] > tilt]
+        if not setups:
+            continue
+        if len(np.unique(cell_patch[members])) == 1 and (cell_patch == cell_patch[members[0]]).sum() == len(members):
+            patch_axis[cell_patch[members[0]]] = axis      # already a patch of its own
+            continue
+        cell_patch[members] = len(patch_axis)
+        patch_setup.append(int(setups[0]))
+        patch_axis.append(axis)
+    patch_setup, patch_axis = np.array(patch_setup, dtype=np.int64), np.array(patch_axis, dtype=np.int64)
+    normals = site_normals(cells)
+    cell_patch, patch_setup, patch_axis = _tidy(cell_patch, patch_setup, patch_axis, acc.cell_directions, normals,
+                                                acc, chosen, graph, settings)
+    # Tidying re-chooses axes by the smoothed site normals, which lean at a plane's rim: a patch
+    # that is one plane keeps the plane's normal.
+    for k in range(len(patch_axis)):
+        members = np.flatnonzero(cell_patch == k)
+        region = np.unique(cell_region[members])
+        if len(region) != 1 or region[0] < 0:
+            continue
+        axis = int(np.argmax(acc.directions @ regions.normals[region[0]]))
+        if float(acc.directions[axis] @ regions.normals[region[0]]) >= np.cos(np.radians(FLAT_AXIS_DEG)) \
+                and acc.cell_directions[members, axis].all() \
+                and acc.directions[axis] @ acc.orientations[chosen[patch_setup[k]]] > tilt:
+            patch_axis[k] = axis
+    return cell_patch, patch_setup, patch_axis
+
+
+def _unfaced_plane_share(acc: Accessibility, chosen, patch_setup, patch_axis, cell_patch,
+                         regions: PlanarRegions) -> float:
+    """The share of the planar regions' area that no setup faces: not in a flat patch (one
+    plane, cut along its normal) whose axis is its setup's vertical. 0 for a part without planes."""
+    if regions.count == 0:
+        return 0.0
+    faced = 0.0
+    level = np.cos(np.radians(FLAT_AXIS_DEG))
+    for k, (s, axis) in enumerate(zip(patch_setup, patch_axis)):
+        cells = np.flatnonzero(cell_patch == k)
+        if acc.directions[axis] @ acc.orientations[chosen[s]] > level and \
+                _is_flat(acc, cells, acc.directions[axis], regions):
+            faced += float(acc.cells.cell_area[cells].sum())
+    return max(0.0, 1.0 - faced / float(regions.areas.sum()))
 
 
 def _mean_tilt(acc, chosen, patch_setup, patch_axis, cell_patch) -> float:
