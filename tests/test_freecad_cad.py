@@ -162,11 +162,9 @@ class TestCadParts(unittest.TestCase):
         with open(sheet_path) as handle:
             sheet = json.load(handle)
         self.assertEqual(sheet["part_meshing"]["chord"], 0.15 / 4)
-        # The pad's flat top and bottom are patches of their own, cut with straight passes.
         with open(os.path.join(out, "pad-report.json")) as handle:
             report = json.load(handle)
-        flat = [p for p in report["patch_list"] if p.get("pattern") == "zigzag"]
-        self.assertEqual(len(flat), 2, report["patch_list"])
+        self.assertEqual({p["pattern"] for p in report["patch_list"]}, {"fermat"})
         measure = subprocess.run([DSCARVER_COMMAND, "measure", sheet_path, path], capture_output=True, text=True,
                                  cwd="/")
         self.assertEqual(measure.returncode, 0, measure.stdout[-2000:] + measure.stderr[-2000:])
@@ -203,17 +201,21 @@ class TestCadSetups(unittest.TestCase):
         decomposition = decompose(result)
         regions = planar_regions(mesh.vertices, mesh.faces)
         cells = result.cells
+        face_region = regions.face_region[cells.parent_face]
         for height in (15.0, 9.01):        # the top, the pocket's floor
             region = next(r for r in range(regions.count) if regions.normals[r][2] > 0.999 and abs(
                 mesh.vertices[mesh.faces[regions.face_region == r]][:, :, 2].mean() - height) < 1e-6)
-            faces = np.flatnonzero(regions.face_region[cells.parent_face] == region)
-            patches = np.unique(decomposition.face_patch()[faces])
-            patches = patches[patches >= 0]        # the floor's strip along its sharp walls: no ball fits
+            # The cells wholly on the plane (those at the pocket's sharp inside corners straddle it
+            # and its walls; no ball reaches into the corner) are one flat patch cut at A 0.
+            whole = [c for c in range(cells.count) if np.all(face_region[cells.face_cell == c] == region)]
+            patches = np.unique(decomposition.cell_patch[whole])
+            patches = patches[patches >= 0]        # the floor's strip along its walls: no ball fits
             self.assertEqual(len(patches), 1, f"the plane at z = {height} is in patches {patches}")
             patch = decomposition.patches[patches[0]]
             self.assertTrue(patch.flat)
             np.testing.assert_allclose(patch.axis, [0, 0, 1], atol=1e-9)
             self.assertEqual((patch.a_deg, round(patch.c_deg, 6) % 360.0), (0.0, 0.0))
+            self.assertGreater(cells.cell_area[patch.cells].sum(), 0.5 * regions.areas[region])
 
 
 def mesh_from_shape_of(shape):

@@ -177,7 +177,8 @@ def carve_jobs(document, setups_obj, controller_factory, kinematics: str, machin
     controller of the analysed diameter) and patches it already finishes are skipped;
     `more_controllers(job)` adds further tool controllers to each Job before any operation
     exists (adding one recomputes the document); a patch that is one flat face square to its axis
-    (core.setups.decomposition.Patch.flat) gets `flat_pattern` (a PATTERNS key) when one is given.
+    (core.setups.decomposition.Patch.flat) gets `flat_pattern` (a PATTERNS key), when one is
+    given, instead of the Fermat spiral.
     Returns [(JobPlan, job, [new ops])]."""
     from ..core.program.machine import default_machine
 
@@ -215,7 +216,9 @@ def carve_jobs(document, setups_obj, controller_factory, kinematics: str, machin
         positions = table_sequence(decomposition, todo, machine) if machine.rotary else [(False, 0)] * len(todo)
         for n, (k, (flip, turns)) in enumerate(zip(todo, positions)):
             values = dict(op_values)
-            if flat_pattern and decomposition.patches[k].flat:
+            # Only in place of the spiral: a pattern asked for by name is every patch's.
+            if flat_pattern and decomposition.patches[k].flat and \
+                    values.get("Pattern", PATTERNS.prop("fermat")) == PATTERNS.prop("fermat"):
                 values["Pattern"] = PATTERNS.prop(flat_pattern)
             op = fermat_finish.create(job, controller, setups=setups_obj, patch=k + 1,
                                       name=f"{plan.name}Patch{k + 1}", label_suffix=suffix,

@@ -487,12 +487,18 @@ def surface_mesh(link):
 
 def set_default_heights(obj) -> None:
     """ClearanceHeight 5 mm above what clears the part (FinishPlan.clear_height); SafeHeight 2 mm
-    above the highest point of the finished surface (the tip at the entry lies at or below it)."""
+    above the highest point of the part over the patch, a ball radius around it (a pass that
+    starts at a pocket's wall is lifted onto it: the tip at the entry lies at or below that)."""
     plan = obj.Proxy.plan(obj)
     clearance = plan.clear_height + CLEARANCE_MARGIN_MM
-    patch_top = float(plan.to_program(plan.surface.vertices)[:, 2].max())
+    patch = plan.to_program(plan.surface.vertices)
+    part = plan.to_program(plan.part.vertices)
+    reach = (float(obj.Proxy.cutter(obj).ball_radius) if obj.ToolController is not None else 0.0) + 1.0
+    low, high = patch[:, :2].min(axis=0) - reach, patch[:, :2].max(axis=0) + reach
+    over = part[((part[:, :2] >= low) & (part[:, :2] <= high)).all(axis=1), 2]
+    top = max(float(patch[:, 2].max()), float(over.max()) if len(over) else -np.inf)
     obj.ClearanceHeight = clearance
-    obj.SafeHeight = min(patch_top + APPROACH_MM, clearance)
+    obj.SafeHeight = min(top + APPROACH_MM, clearance)
 
 
 # Known to FreeCAD's setup sheets like its own operations (defaults per Job, templates).

@@ -167,9 +167,10 @@ def _without_empty_cells(samples: SurfaceSamples, face_cell: np.ndarray):
 
 def _feature_barrier(mesh: TriMesh, cell_mesh: TriMesh, parent: np.ndarray) -> np.ndarray | None:
     """(m, 2) pairs of adjacent faces of `cell_mesh` that no cell may join across: the boundaries
-    of the part's planar regions (core.geometry.features) and its sharp edges, for a part that
-    has planes (a CAD part); None for one without (a scan keeps the paper's cells). Cells then
-    never straddle the edge of a flat face, so a flat face is a union of whole cells."""
+    of the part's planar regions (core.geometry.features) and its sharp edges, but for sharp
+    inside corners, for a part that has planes (a CAD part); None for one without (a scan keeps
+    the paper's cells). Cells then never straddle the outer edge of a flat face, so a flat face is
+    a union of whole cells but along the inside corners no ball reaches anyway."""
     regions = planar_regions(mesh.vertices, mesh.faces)
     if regions.count == 0:
         return None
@@ -177,7 +178,11 @@ def _feature_barrier(mesh: TriMesh, cell_mesh: TriMesh, parent: np.ndarray) -> n
     a, b = _dual_pairs(cell_mesh.faces)
     normals = face_normals(cell_mesh.vertices, cell_mesh.faces)
     sharp = np.einsum("ij,ij->i", normals[a], normals[b]) < np.cos(np.radians(SHARP_EDGE_DEG))
-    cut = (region[a] != region[b]) | sharp
+    # Not along a sharp inside corner: no ball reaches into it, and a cell on either side of it
+    # that touches it would be unreachable whole; straddling it, one cell is.
+    centres = face_centroids(cell_mesh.vertices, cell_mesh.faces)
+    concave = np.einsum("ij,ij->i", centres[b] - centres[a], normals[a]) > 0
+    cut = ((region[a] != region[b]) | sharp) & ~(sharp & concave)
     return np.stack([a[cut], b[cut]], axis=1)
 
 

@@ -44,7 +44,7 @@ class FinishSettings:
     with the authors' choices)."""
     scallop: float = 0.02           # mm, the residual height aimed at
     pattern: str = "fermat"
-    flat_pattern: str = "zigzag"    # a patch that is one flat face square to its axis (a carve's choice)
+    flat_pattern: str = "fermat"    # a patch that is one flat face square to its axis (a carve's choice)
     heat_iterations: int = 3        # rounds of the nonhomogeneous heat method (the paper: 2 to 4)
     refine_iterations: int = 20     # path refinement iterations (the paper: 40)
     refine_weights: tuple = (0.1, 0.7, 0.2)   # smoothing, attraction, repulsion (the paper: 0.6,

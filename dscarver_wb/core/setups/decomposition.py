@@ -17,15 +17,15 @@ The paper's section 4, on the cells of an accessibility result:
    cells join a neighbouring patch (of any setup) whose axis suits them, or are reported.
 5. Boundaries are smoothed (a cell whose boundary lies mostly along another patch moves there when
    that patch's axis and setup suit it), patches are kept connected.
-   On a part with planes (a CAD part, core.geometry.features), each plane that a setup cuts
-   square (its normal free for most of its cells, within the setup's tilt) then becomes a flat
-   patch of its own along its normal, and the rest is tidied again.
+   On a part with planes (a CAD part, core.geometry.features), each plane the patches split
+   that a setup cuts square (its normal free for most of its cells, within the setup's tilt)
+   then becomes a flat patch of its own along its normal, and the rest is tidied again.
 6. The cover with the fewest patches wins; ties go to the smaller area-weighted tool tilt (in 5
    degree steps: what a machinist feels), then to the shorter, flatter boundary (sum of length *
    (1 + |curvature| * spacing)). Alternative covers are tried with much overlap and from
    opposite sides, and, for a part with planes, covers by its plane normals and axis
-   directions; there the planar area no setup faces (a flat patch along the setup's vertical;
-   in 5% steps) counts before the patches.
+   directions; there the planar area no setup faces (a plane whole in one patch of a setup
+   whose vertical is its normal; in 5% steps) counts before the patches.
 Output: setups (orientation, frame), each with connected patches (cells, faces, tool axis as a
 vector and as A/C angles); every reachable cell is in exactly one patch or reported.
 """
@@ -302,7 +302,7 @@ def decompose(acc: Accessibility, settings: DecompositionSettings = Decompositio
         solutions[-1]["mean_tilt_deg"] = tilt
         # A CAD part's planes faced by a setup count first (in steps of 5% of their area): the
         # setups a machinist would choose, square to the large flat faces; then the fewest patches.
-        unfaced = _unfaced_plane_share(acc, chosen, patch_setup, patch_axis, cell_patch, regions)
+        unfaced = _unfaced_plane_share(acc, chosen, patch_setup, cell_patch, regions)
         solutions[-1]["planes_not_faced"] = unfaced
         key = (round(unfaced * 20.0), len(patch_axis), round(tilt / 5.0), score)
         if best is None or key < best[0]:
@@ -342,16 +342,14 @@ def _feature_covers(acc: Accessibility, rows: np.ndarray, cover: Cover) -> list:
 
 
 def _flat_faces(acc, chosen, patch_setup, patch_axis, cell_patch, regions: PlanarRegions, graph, settings):
-    """Every planar region of a CAD part that one setup machines square (its normal a free tool
-    direction for all its cells, within the setup's tilt) becomes a patch of its own with that
-    axis, in the setup that held most of it: a flat face whole, cut with a flat pattern, its
-    edges patch boundaries. What the patches it came out of keep is tidied as usual (pieces
+    """Every planar region of a CAD part that the patches split and one setup machines square
+    (its normal a free tool direction for most of its cells, within the setup's tilt) becomes a
+    patch of its own with that axis, in the setup that held most of it: a flat face whole, cut
+    with a flat pattern, its edges patch boundaries. A plane already whole in one patch stays
+    there (one continuous path over it and on). What the patches it came out of keep is tidied as usual (pieces
     become patches, specks join a neighbour that can take them)."""
     cells = acc.cells
-    # The region of each cell: its faces' (cells do not straddle a region's edge, core.access.cells).
-    face_region = regions.face_region[cells.parent_face]
-    cell_region = np.full(cells.count, -1)
-    cell_region[cells.face_cell] = face_region
+    cell_region = _cell_regions(acc, regions)
     cell_patch, patch_setup, patch_axis = cell_patch.copy(), list(patch_setup), list(patch_axis)
     tilt = np.cos(np.radians(acc.settings.tilt_limit)) + ANGLE_EPS
     for r in range(regions.count):
@@ -361,6 +359,9 @@ def _flat_faces(acc, chosen, patch_setup, patch_axis, cell_patch, regions: Plana
         region = np.flatnonzero(cell_region == r)
         # The cells cut square: all but those the square tool cannot reach (a pocket floor's
         # strip along its walls), if they are most of the face.
+        holding = np.unique(cell_patch[region])
+        if len(holding) == 1 and holding[0] >= 0:
+            continue        # whole in one patch already: one continuous path over it and beyond
         members = region[acc.cell_directions[region, axis]]
         area = cells.cell_area
         if not len(members) or area[members].sum() < FLAT_SHARE * area[region].sum():
@@ -395,19 +396,33 @@ def _flat_faces(acc, chosen, patch_setup, patch_axis, cell_patch, regions: Plana
     return cell_patch, patch_setup, patch_axis
 
 
-def _unfaced_plane_share(acc: Accessibility, chosen, patch_setup, patch_axis, cell_patch,
-                         regions: PlanarRegions) -> float:
-    """The share of the planar regions' area that no setup faces: not in a flat patch (one
-    plane, cut along its normal) whose axis is its setup's vertical. 0 for a part without planes."""
+def _cell_regions(acc: Accessibility, regions: PlanarRegions) -> np.ndarray:
+    """(N,) the planar region each cell lies in, -1 for a cell not wholly in one (cells straddle
+    a plane's edge only at sharp inside corners, core.access.cells)."""
+    cells = acc.cells
+    face_region = regions.face_region[cells.parent_face]
+    low = np.full(cells.count, np.iinfo(np.int64).max)
+    high = np.full(cells.count, -2)
+    np.minimum.at(low, cells.face_cell, face_region)
+    np.maximum.at(high, cells.face_cell, face_region)
+    return np.where(low == high, high, -1)
+
+
+def _unfaced_plane_share(acc: Accessibility, chosen, patch_setup, cell_patch, regions: PlanarRegions) -> float:
+    """The share of the planar regions' area that no setup faces: a plane is faced when it lies
+    whole in one patch of a setup whose vertical is its normal. 0 for a part without planes."""
     if regions.count == 0:
         return 0.0
-    faced = 0.0
+    cells = acc.cells
+    cell_region = _cell_regions(acc, regions)
     level = np.cos(np.radians(FLAT_AXIS_DEG))
-    for k, (s, axis) in enumerate(zip(patch_setup, patch_axis)):
-        cells = np.flatnonzero(cell_patch == k)
-        if acc.directions[axis] @ acc.orientations[chosen[s]] > level and \
-                _is_flat(acc, cells, acc.directions[axis], regions):
-            faced += float(acc.cells.cell_area[cells].sum())
+    faced = 0.0
+    for r in range(regions.count):
+        members = np.flatnonzero(cell_region == r)
+        holding = np.unique(cell_patch[members])
+        if len(holding) == 1 and holding[0] >= 0 and \
+                regions.normals[r] @ acc.orientations[chosen[patch_setup[holding[0]]]] > level:
+            faced += float(cells.cell_area[members].sum())
     return max(0.0, 1.0 - faced / float(regions.areas.sum()))
 
 
