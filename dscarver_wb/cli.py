@@ -647,9 +647,10 @@ def parser() -> argparse.ArgumentParser:
     add_accessibility_arguments(carve)
     add_finishing_arguments(carve)
     carve.add_argument("--flat-pattern", choices=PATTERNS.keys, default=FINISH.flat_pattern,
-                       help="pattern, instead of the fermat spiral, of a patch that is one flat face square "
-                            f"to its tool axis (a CAD part's pocket floor; default {FINISH.flat_pattern}: "
-                            "straight passes at the flat gap; --pattern zigzag or contour applies everywhere)")
+                       help="pattern, in place of the fermat spiral, of a patch that is one flat face square "
+                            "to its tool axis (a CAD part's pocket floor): zigzag gives straight passes at the "
+                            f"flat gap (default {FINISH.flat_pattern}; --pattern zigzag or contour applies "
+                            "everywhere)")
     carve.add_argument("--kinematics", choices=KINEMATICS.keys, default=PROGRAM.kinematics,
                        help="table-tilting A/C machine, or 3-axis with a fixture per tool axis "
                             f"(default {PROGRAM.kinematics})")
