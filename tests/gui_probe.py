@@ -4,6 +4,7 @@ a user would, step by step: every command on built-in sample parts, every task p
 a recompute cancelled with Esc; FreeCAD's simulator and Post command on a finishing Job;
 screenshots of the 3D view. Each step records what it saw (or its traceback) in a JSON verdict."""
 
+import gc
 import json
 import os
 import time
@@ -376,8 +377,21 @@ def step_simulator(out):
     PathSimulatorGui = simulator_gui()
     job = context["relief_job"]
     select(job)
-    simulation = PathSimulatorGui.PathSimulation()
-    simulation.Activate()
+    # Closed dialogs' widgets first deleted for good: PySide2 can hand a new widget the wrapper of
+    # a deleted one at a recycled address ("Internal C++ object already deleted"), seen once under
+    # load inside the simulator's own Activate; then that one retry.
+    for attempt in range(2):
+        QtGui.QApplication.sendPostedEvents(None, QtCore.QEvent.DeferredDelete)
+        gc.collect()
+        pump(0.2)
+        simulation = PathSimulatorGui.PathSimulation()
+        try:
+            simulation.Activate()
+            break
+        except RuntimeError:
+            if attempt:
+                raise
+            FreeCADGui.Control.closeDialog()
     pump(0.3)
     simulation.SimFF()
     started = time.time()
