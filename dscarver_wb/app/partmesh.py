@@ -109,7 +109,7 @@ def narrow_holes(shape, ball_diameter: float) -> list[str]:
         towards_axis = towards_axis - axis * towards_axis.dot(axis)
         if normal.dot(towards_axis) <= 0:     # material inside the cylinder: a boss, not a hole
             continue
-        depth = abs(v1 - v0) if surface.Radius else 0.0
+        depth = abs(v1 - v0)
         centre = face.CenterOfMass
         lines.append(f"narrow feature: Face{number} is a hole or slot of diameter {2 * surface.Radius:.2f} mm, "
                      f"{depth:.2f} mm deep, axis ({axis.x:.2f}, {axis.y:.2f}, {axis.z:.2f}) at "

@@ -186,23 +186,25 @@ def _feature_barrier(mesh: TriMesh, cell_mesh: TriMesh, parent: np.ndarray) -> n
     return np.stack([a[cut], b[cut]], axis=1)
 
 
-def _dual_pairs(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _dual_pairs(F: np.ndarray, barrier: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Adjacent faces (a < b), but for the `barrier` pairs (as _feature_barrier gives them, a < b)."""
     dual = topology.face_adjacency(F).tocoo()
     upper = dual.row < dual.col
-    return dual.row[upper], dual.col[upper]
+    a, b = dual.row[upper], dual.col[upper]
+    if barrier is not None and len(barrier):
+        m = len(F)
+        keep = ~np.isin(a * m + b, barrier[:, 0] * m + barrier[:, 1])
+        a, b = a[keep], b[keep]
+    return a, b
 
 
 def _a_site_in_every_piece(mesh: TriMesh, samples: SurfaceSamples, barrier: np.ndarray) -> SurfaceSamples:
     """`samples` plus one site (at the centroid of its largest face) in every piece the barrier
     cuts the surface into that holds none: a narrow fillet between two flat faces gets its own
     cells instead of no cell at all."""
-    a, b = _dual_pairs(mesh.faces)
+    a, b = _dual_pairs(mesh.faces, barrier)
     m = len(mesh.faces)
-    blocked = np.zeros(len(a), dtype=bool)
-    if len(barrier):
-        keys = a * m + b
-        blocked = np.isin(keys, np.minimum(barrier[:, 0], barrier[:, 1]) * m + np.maximum(barrier[:, 0], barrier[:, 1]))
-    graph = sp.csr_matrix((np.ones(int((~blocked).sum())), (a[~blocked], b[~blocked])), shape=(m, m))
+    graph = sp.csr_matrix((np.ones(len(a)), (a, b)), shape=(m, m))
     _, piece = connected_components(graph, directed=False)
     empty = np.setdiff1d(np.unique(piece), piece[samples.faces])
     if not len(empty):
@@ -225,11 +227,7 @@ def _nearest_site_faces(mesh: TriMesh, samples: SurfaceSamples, barrier: np.ndar
     V, F = mesh.vertices, mesh.faces
     m, count = len(F), len(samples.points)
     centroids = face_centroids(V, F)
-    a, b = _dual_pairs(F)
-    if barrier is not None and len(barrier):
-        keys = np.minimum(barrier[:, 0], barrier[:, 1]) * m + np.maximum(barrier[:, 0], barrier[:, 1])
-        keep = ~np.isin(a * m + b, keys)
-        a, b = a[keep], b[keep]
+    a, b = _dual_pairs(F, barrier)
     length = np.linalg.norm(centroids[a] - centroids[b], axis=1)
     # Virtual nodes m..m+count stand for the sites, each joined to the face it lies on.
     site_node = np.arange(m, m + count)
