@@ -14,6 +14,7 @@ import tempfile
 import unittest
 
 import FreeCAD
+import numpy as np
 
 from dscarver_wb.app.carve import CarveOptions, carve_document, write_outputs
 from dscarver_wb.app.feature import kind
@@ -59,6 +60,18 @@ class TestRoughingFromTheStock(unittest.TestCase):
             self.assertEqual(controller.Tool.Diameter.Value, 4.0)
             rough_number = int(controller.ToolNumber)
         self.assertNotEqual(rough_number, 1)
+        # The frame a work plane would take on FreeCAD main: the Job's own for the vertical, the
+        # finishing's for a roughing along it.
+        for _, job, _ in self.carving.jobs:
+            for op in (o for o in job.Operations.Group if kind(o) == "Rough"):
+                rotation, origin = op.Proxy.program_placement(op)
+                if op.AlongFinish is None:
+                    np.testing.assert_allclose(rotation, np.eye(3), atol=1e-9)
+                    np.testing.assert_allclose(origin, 0.0, atol=1e-9)
+                else:
+                    finish = op.AlongFinish.Proxy.program_placement(op.AlongFinish)
+                    np.testing.assert_allclose(rotation, finish[0], atol=1e-9)
+                    np.testing.assert_allclose(origin, finish[1], atol=1e-9)
         tools = {t["number"]: t for t in self.sheet["tools"]}
         self.assertEqual(tools[rough_number]["kind"], "rough")
         self.assertEqual(tools[rough_number]["shape"], "flat")

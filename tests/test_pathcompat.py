@@ -10,7 +10,12 @@ from FreeCAD's 1.x source (src/Mod/CAM):
   returns a post (export() -> [(section, gcode or None)]), None (1.0) or a CAMError object
   (main) when there is no `<postname>_post.py`; 1.1 names the class posts linuxcnc, grbl, ...
   and keeps 0.20's scripts as linuxcnc_legacy_post.py ...; the Job's PostProcessor lists only
-  the legacy names on main.
+  the legacy names on main;
+- work planes, FreeCAD main 2026 (Path/Main/Workplane.py, Path/Op/Base.py): createWorkplane(job,
+  base=None, sub=None, label=None, placement=None) -> the plane, workplanesOf(job) -> [planes];
+  every ObjectOp gets an App::PropertyLink "Workplane" in its __init__ (_addWorkplaneProperty);
+  Job.Proxy.getMachine() -> a machine with has_rotary_axes; an op on a plane keeps its path in the
+  plane's frame (the base class sets Placement to the plane's), the post moves the rotaries.
 """
 
 import json
@@ -18,10 +23,14 @@ import os
 import types
 
 import FreeCAD
+import numpy as np
 import pytest
 
-from dscarver_wb.app import cam, pathcompat, toolbits
+from dscarver_wb.app import cam, fermat_finish, pathcompat, toolbits
 from dscarver_wb.core.errors import InputError
+from dscarver_wb.core.geometry.mesh import TriMesh
+from dscarver_wb.core.geometry.spatial import NearestPoints
+from dscarver_wb.core.samples.models import relief
 
 BALL = os.path.join(pathcompat.tool_bit_folder(), "Bit", "6mm_Ball_End.fctb")
 END_MILL = os.path.join(pathcompat.tool_bit_folder(), "Bit", "5mm_Endmill.fctb")
@@ -155,3 +164,115 @@ def test_the_jobs_post_is_named_as_this_freecad_lists_it(document):
                                                                                            "linuxcnc_legacy"])
     assert pathcompat.set_job_post(main, "linuxcnc") == "linuxcnc_legacy" == main.PostProcessor   # FreeCAD main
     assert pathcompat.set_job_post(main, "fanuc") is None
+
+
+class Workplanes:
+    """FreeCAD main's Path.Main.Workplane as far as DSCarver calls it: createWorkplane makes a
+    placed object (main: a Part::LocalCoordinateSystem filed under the Job's Workplanes group),
+    workplanesOf lists a Job's planes in order."""
+
+    def __init__(self):
+        self.planes = {}
+
+    def createWorkplane(self, job, base=None, sub=None, label=None, placement=None):
+        plane = job.Document.addObject("Part::Feature", "Workplane")
+        plane.Label = label or "Workplane"
+        plane.Placement = placement if placement is not None else FreeCAD.Placement()
+        self.planes.setdefault(job.Name, []).append(plane)
+        return plane
+
+    def workplanesOf(self, job):
+        return list(self.planes.get(job.Name, []))
+
+
+@pytest.fixture
+def main_work_planes(monkeypatch):
+    """This FreeCAD as FreeCAD main would be: work planes, and the Workplane link on every op."""
+    planes = Workplanes()
+    monkeypatch.setattr(pathcompat, "work_planes", lambda: planes)
+    made = pathcompat.PathOp.ObjectOp.__init__
+
+    def with_link(self, obj, name, parentJob=None):
+        obj.addProperty("App::PropertyLink", "Workplane", "Path", "The named work plane this operation works in")
+        made(self, obj, name, parentJob)
+
+    monkeypatch.setattr(pathcompat.PathOp.ObjectOp, "__init__", with_link)
+    return planes
+
+
+AXIS = np.array([0.0, -0.5, 1.0]) / np.linalg.norm([0.0, -0.5, 1.0])
+
+
+def tilted_job(document):
+    """A relief off the origin in a Job of the user's, and a finish of it along a tilted axis."""
+    from dscarver_wb.app.partmesh import mesh_to_feature
+
+    FreeCAD.setActiveDocument(document.Name)
+    big = relief(21)
+    mesh = TriMesh(0.4 * big.vertices + [40.0, -15.0, 7.0], big.faces, "relief")
+    surface = mesh_to_feature(document, mesh, "Relief")
+    controller = cam.ball_end_controller(document, 4.0, 8.0, 4.0)
+    job = cam.create_job(document, "Mine", mesh.vertices, controller)
+
+    def finish(name):
+        return fermat_finish.create(job, controller, surface=surface, axis=tuple(AXIS), name=name, SurfaceFrame="Job",
+                                    Kinematics="XYZAC-TRT", ScallopHeight=0.15, HeatIterations=2,
+                                    RefineIterations=5, PointSpacing=0.15)
+    return mesh, job, finish
+
+
+def cutting_tips(op):
+    return np.array([[c.Parameters[k] for k in "XYZ"] for c in op.Path.Commands
+                     if c.Name == "G1" and "X" in c.Parameters])
+
+
+def rotary_words(op):
+    return [c for c in op.Path.Commands if set("ABC") & set(c.Parameters)]
+
+
+@pytest.mark.slow
+def test_freecad_0_20_has_no_work_planes_the_op_turns_the_table_itself(document):
+    mesh, job, finish = tilted_job(document)
+    assert pathcompat.work_planes() is None and not pathcompat.positions_rotaries(job)
+    op = finish("F")
+    document.recompute()
+    assert "Invalid" not in op.State, op.getStatusString()
+    assert not hasattr(op, "Workplane") and len(rotary_words(op)) == 2       # to the axis, and back to A0 C0
+
+
+@pytest.mark.slow
+def test_on_freecad_main_with_a_rotary_machine_the_path_lies_in_its_work_plane(document, main_work_planes):
+    mesh, job, finish = tilted_job(document)
+    # A Job of a rotary machine, as FreeCAD's own TestPathTiltedWorkPlane gives it one.
+    job.Proxy.getMachine = lambda: types.SimpleNamespace(has_rotary_axes=True)
+    op, twin = finish("F"), finish("G")
+    document.recompute()
+    assert "Invalid" not in op.State, op.getStatusString()
+    assert op.Workplane is not None and op.Workplane == twin.Workplane
+    assert len(main_work_planes.workplanesOf(job)) == 1                     # one frame, one plane
+    rotation, origin = pathcompat.work_plane_frame(op)
+    assert np.allclose(rotation[:, 2], AXIS, atol=1e-9)                        # the plane's Z is the tool axis
+    assert rotary_words(op) == []                                              # FreeCAD's post turns the table
+    assert any("FreeCAD's post positions the rotaries" in c.Name for c in op.Path.Commands[:6])   # the header says so
+    # Placed by its plane (what FreeCAD main's op does with Placement), the path carves the part
+    # where it lies in the Job: the ball on the surface, never in it.
+    tips = cutting_tips(op) @ rotation.T + origin
+    distance, _, _ = NearestPoints(mesh).nearest(tips + 2.0 * AXIS)
+    assert float(distance.min()) > 2.0 - 0.003
+    assert float(np.median(distance)) < 2.0 + 0.01
+    # A plane moved off the frame is refused on the op, not cut in the wrong place.
+    moved = op.Workplane.Placement
+    op.Workplane.Placement = FreeCAD.Placement(moved.Base + FreeCAD.Vector(0, 0, 1), moved.Rotation)
+    op.touch()
+    document.recompute()
+    assert "Invalid" in op.State and "is not the frame of its tool axis" in op.getStatusString()
+
+
+@pytest.mark.slow
+def test_on_freecad_main_without_a_rotary_machine_the_op_turns_the_table_itself(document, main_work_planes):
+    mesh, job, finish = tilted_job(document)
+    job.Proxy.getMachine = lambda: None         # main's Job without a machine
+    op = finish("F")
+    document.recompute()
+    assert "Invalid" not in op.State, op.getStatusString()
+    assert op.Workplane is None and main_work_planes.planes == {} and len(rotary_words(op)) == 2

@@ -26,10 +26,10 @@ from ..core.program.machine import MachineDefinition, default_machine, parse_mac
 from ..core.program.motion import APPROACH_MM, CUT, RAPID, finishing_moves, tracked
 from ..core.setups.kinematics import ac_angles, program_frame, setup_frame
 from . import progress
-from .camop import CamOperation, new_operation
+from .camop import CamOperation, new_operation, use_work_plane
 from .feature import add_properties, failed
 from .partmesh import mesh_from_object, mesh_from_shape
-from .pathcompat import Path, PathSetupSheet, PathUtils
+from .pathcompat import Path, PathSetupSheet, PathUtils, work_plane_frame
 from .setups import placement
 from .toolbits import cutter_from_tool_controller
 
@@ -299,8 +299,16 @@ class ObjectFermatFinish(CamOperation):
                                  obj.Label, "pick the matching tool controller, or recompute the "
                                  "analysis for this tool (link it as its ToolController)")
 
+    def program_placement(self, obj) -> tuple:
+        plan = self.plan(obj)
+        rotation = plan.rotation @ plan.M.T
+        return rotation, plan.translation - rotation @ plan.b
+
     def _emit(self, obj, result, plan: FinishPlan, clearance: float, safe: float):
         machine = plan.machine
+        # On a work plane FreeCAD turns the table: the tips in the program frame, no rotary words.
+        in_plane = plan.rotary and self.on_work_plane(obj)
+        rotary = plan.rotary and not in_plane
         runs = [plan.to_program(tips) for tips in result.runs("tips")]
         # Heights along the tool axis are program Z minus b_z (M's last row is the axis).
         heights = [h + plan.b[2] for h in result.link_heights]
@@ -314,16 +322,16 @@ class ObjectFermatFinish(CamOperation):
                          f"run{'s' if count > 1 else ''})"))
         if machine.post == "linuxcnc":     # blending within a tenth of the scallop target
             add(Path.Command("G64", {"P": round(0.1 * obj.ScallopHeight.Value, 6)}))
-        retract = machine.safe_z is not None
+        retract = machine.safe_z is not None and not in_plane
         if retract:
             add_retract(add, machine)
-        table = (plan.a, plan.c) if plan.rotary else None
+        table = (plan.a, plan.c) if rotary else None
         entries = [h + plan.b[2] for h in result.entry_heights] if result.entry_heights else None
         moves = tracked(finishing_moves(runs, heights, clearance, safe, table, over_entry=retract,
                                         entry_heights=entries))
         feeds = {CUT: self.horizFeed}
         placed = np.array([(m.x, m.y, m.z) for m in moves if None not in (m.x, m.y, m.z)], dtype=float).reshape(-1, 3)
-        shown = machine.tool_to_program(placed, plan.a, plan.c) if plan.rotary else placed   # all at once: the hot loop
+        shown = machine.tool_to_program(placed, plan.a, plan.c) if rotary else placed   # all at once: the hot loop
         written = iter(shown.tolist())
         switching = switches_kinematics(machine) and retract
         for move in moves:
@@ -340,15 +348,15 @@ class ObjectFermatFinish(CamOperation):
                 add(Path.Command(TCP_ON))       # the table is set: the tip in its frame again
         if retract:
             add_retract(add, machine)
-        if plan.rotary:
+        if rotary:
             # Back to A0 C0 after every patch: then FreeCAD's closing G0 to ClearanceHeight (which
             # ObjectOp appends to every operation) is a plain descent above the upright part.
             add(Path.Command("(the table back to A0 C0)"))
             add(Path.Command("G0", {"A": 0.0, "C": 0.0}))
             if switching:                       # at A0 C0 both kinematics read X Y Z alike
                 add(Path.Command(TCP_ON))
-        if len(shown):
-            (machine.check_travel if plan.rotary else machine.check_span)(np.array(shown), plan.a, plan.c, obj.Label)
+        if len(shown) and not in_plane:     # on a plane FreeCAD's machine model checks the reach
+            (machine.check_travel if rotary else machine.check_span)(np.array(shown), plan.a, plan.c, obj.Label)
 
     def _store(self, obj, result, plan: FinishPlan):
         summary = result.summary()
@@ -402,7 +410,10 @@ def program_header(obj, machine: MachineDefinition) -> list:
     number = getattr(tool, "ToolNumber", 1) if tool is not None else 1
     diameter = float(getattr(getattr(tool, "Tool", None), "Diameter", 0.0)) if tool is not None else 0.0
     lines = [f"DSCarver program for {machine.name}: {machine.kinematics}, output {machine.output}"]
-    if machine.rotary and machine.output == "tcp":
+    if machine.rotary and work_plane_frame(obj) is not None:
+        lines.append("the operations lie on the Job's work planes: FreeCAD's post positions the rotaries, "
+                     "X Y Z are the tool tip in each plane's frame (its Z the tool axis)")
+    elif machine.rotary and machine.output == "tcp":
         lines.append("the controller's xyzac-trt kinematics must be on: X Y Z are the tool tip in the table frame; "
                      f"the retracts and table turns run with them off ({TCP_OFF}), {TCP_ON} turns them on again")
     elif machine.rotary:
@@ -467,6 +478,7 @@ def create(job, tool_controller, setups=None, patch: int = 1, surface=None, axis
     what = PATTERNS.find(obj.Pattern).noun
     obj.Label = (f"{what} patch {patch}" if surface is None else f"{what} {obj.Surface[0].Label}") + label_suffix
     set_default_heights(obj)
+    use_work_plane(obj)
     _attach_view(obj)
     return obj
 

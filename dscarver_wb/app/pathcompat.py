@@ -9,6 +9,8 @@ from __future__ import annotations
 import contextlib
 import os
 
+import numpy as np
+
 try:                                   # FreeCAD 0.21 and 1.x
     import Path.Base.SetupSheet as PathSetupSheet
     import Path.Base.Util as PathUtil
@@ -56,7 +58,7 @@ __all__ = ["Path", "PathJob", "PathOp", "PathPostProcessor", "PathPreferences", 
            "PathToolController", "PathUtil", "PathUtils", "cam_command", "choosing_tool_controller", "is_job",
            "is_tool_controller", "job_gui", "job_tool_controller", "new_tool_bit", "op_gui", "post_module",
            "preferences", "run_post", "set_job_post", "simulator_gui", "tool_bit_folder", "tool_controller_gui",
-           "tool_shape"]
+           "tool_shape", "work_planes", "positions_rotaries", "place_on_work_plane", "work_plane_frame"]
 
 
 def op_gui():
@@ -206,6 +208,68 @@ def run_post(job, name: str, filename: str, arguments: str, objects=None):
         with open(filename) as handle:
             text = handle.read()
     return text
+
+
+# --- work planes: FreeCAD main (2026) positions the rotaries itself for an operation on a work plane
+
+def work_planes():
+    """FreeCAD's named work planes (Path.Main.Workplane, FreeCAD main 2026: createWorkplane(job,
+    base=None, sub=None, label=None, placement=None), workplanesOf(job)), or None where this
+    FreeCAD has none (0.20 .. 1.1)."""
+    try:
+        import Path.Main.Workplane as module
+    except ImportError:
+        return None
+    return module if hasattr(module, "createWorkplane") else None
+
+
+def positions_rotaries(job) -> bool:
+    """FreeCAD itself turns the table for operations of `job` on work planes: it has work planes
+    and the Job a machine with rotary axes (Job.Proxy.getMachine(); ObjectOp solves the rotary
+    positions from the plane's tool axis and the machine's post writes them). Elsewhere DSCarver's
+    operations write their own A/C words."""
+    if job is None or work_planes() is None:
+        return False
+    get_machine = getattr(getattr(job, "Proxy", None), "getMachine", None)
+    if get_machine is None:
+        return False
+    try:
+        machine = get_machine()
+    except Exception:       # a Job whose machine cannot be read: no plane is trusted to it
+        return False
+    return bool(getattr(machine, "has_rotary_axes", False))
+
+
+def _placement(rotation, origin):
+    rows = [list(map(float, row)) + [float(t)] for row, t in zip(rotation, origin)]
+    return FreeCAD.Placement(FreeCAD.Matrix(*rows[0], *rows[1], *rows[2], 0.0, 0.0, 0.0, 1.0))
+
+
+def work_plane_frame(op):
+    """(rotation 3x3, origin) of the work plane `op` works in (plane to Job coordinates; its
+    third column the tool axis), or None: no plane linked, or a FreeCAD without work planes."""
+    plane = getattr(op, "Workplane", None)
+    return None if plane is None else _frame(plane.Placement)
+
+
+def _frame(placement):
+    A = np.array(placement.toMatrix().A, dtype=float).reshape(4, 4)
+    return A[:3, :3], A[:3, 3]
+
+
+def place_on_work_plane(op, job, rotation, origin, label: str):
+    """Link `op` to the work plane of `job` whose frame is (rotation, origin), made with
+    createWorkplane(job, label=, placement=) when the Job has none yet: operations with one
+    frame share one plane, as FreeCAD's own operations do."""
+    module = work_planes()
+    for plane in getattr(module, "workplanesOf", lambda j: [])(job):
+        frame = _frame(plane.Placement)
+        if np.allclose(frame[0], rotation, atol=1e-9) and np.allclose(frame[1], origin, atol=1e-7):
+            op.Workplane = plane
+            return plane
+    plane = module.createWorkplane(job, label=label, placement=_placement(rotation, origin))
+    op.Workplane = plane
+    return plane
 
 
 # --- FreeCAD behaviour DSCarver works around (each patch in force only for one call)

@@ -20,7 +20,7 @@ from ..core.finish.finishing import submesh
 from ..core.finish.rest import finish_rest
 from ..core.geometry.mesh import TriMesh
 from . import fermat_finish
-from .camop import new_operation
+from .camop import new_operation, use_work_plane
 from .feature import add_properties
 from .fermat_finish import INPUTS, ObjectFermatFinish, make_plan, set_default_heights
 from .pathcompat import PathSetupSheet
@@ -118,6 +118,7 @@ def create(job, tool_controller, setups, patch: int, faces, name: str = "RestFin
     cutter = obj.Proxy.cutter(obj)
     obj.Label = f"Rest finish {cutter.diameter:g} mm, axis of patch {patch}" + label_suffix
     set_default_heights(obj)
+    use_work_plane(obj)
     fermat_finish._attach_view(obj)
     return obj
 

@@ -28,7 +28,7 @@ from ..core.verify.stock import framed_stock, make_stock
 from . import cam, progress
 from .feature import add_properties, failed, kind
 from .fermat_finish import CLEARANCE_MARGIN_MM, TCP_ON, add_retract, program_header, switches_kinematics
-from .camop import CamOperation, new_operation
+from .camop import CamOperation, new_operation, use_work_plane
 from .pathcompat import Path
 
 TYPE_NAME = "DSCarver Rough"
@@ -193,8 +193,16 @@ class ObjectRough(CamOperation):
 
         return ObjectFermatFinish.machine(self, obj)
 
+    def program_placement(self, obj) -> tuple:
+        frame = self.frame(obj)[1]
+        rotation = frame.fixture @ frame.rotation.T
+        return rotation, frame.fixture_origin - rotation @ frame.translation
+
     def _emit(self, obj, path, frame):
         machine = self.machine(obj)
+        # On a work plane FreeCAD turns the table: the tool in the program frame, no rotary words.
+        in_plane = machine.rotary and self.on_work_plane(obj)
+        rotary = machine.rotary and not in_plane
         add = self.commandlist.append
         if obj.FirstInProgram:
             for line in program_header(obj, machine):
@@ -212,19 +220,19 @@ class ObjectRough(CamOperation):
         along = f", table at A {frame.a:.3f} C {frame.c:.3f}" if frame.rotary else ""
         add(Path.Command(f"(DSCarver roughing: {len(path.levels)} levels, allowance {obj.Allowance.Value:g} mm, "
                          f"{path.cut_length:.0f} mm of feed{along})"))
-        retract = machine.safe_z is not None
+        retract = machine.safe_z is not None and not in_plane
         switching = switches_kinematics(machine) and retract
         if retract:
             add_retract(add, machine)
-        if machine.rotary:
+        if rotary:
             add(Path.Command("G0", {"A": round(frame.a, 4), "C": round(frame.c, 4)}))
             if switching:
                 add(Path.Command(TCP_ON))
         moves = tracked(path.moves)
         placed = np.array([(m.x, m.y, m.z) for m in moves if None not in (m.x, m.y, m.z)], float).reshape(-1, 3)
-        shown = machine.tool_to_program(placed, frame.a, frame.c) if frame.rotary else placed
-        if len(shown):
-            (machine.check_travel if machine.rotary else machine.check_span)(shown, frame.a, frame.c, obj.Label)
+        shown = machine.tool_to_program(placed, frame.a, frame.c) if frame.rotary and rotary else placed
+        if len(shown) and not in_plane:     # on a plane FreeCAD's machine model checks the reach
+            (machine.check_travel if rotary else machine.check_span)(shown, frame.a, frame.c, obj.Label)
         written = iter(shown.tolist())
         for move in moves:
             words = move.words()
@@ -236,7 +244,7 @@ class ObjectRough(CamOperation):
             add(Path.Command("G0" if move.kind == RAPID else "G1", words))
         if retract:
             add_retract(add, machine)
-        if frame.rotary:
+        if frame.rotary and rotary:
             add(Path.Command("G0", {"A": 0.0, "C": 0.0}))
             if switching:
                 add(Path.Command(TCP_ON))
@@ -273,6 +281,7 @@ def create(job, tool_controller, setups, plan_name: str, previous=None, name: st
     obj.Label = f"Rough {plan_name}" + (f" along {along.Label}" if along is not None else "")
     others = [o for o in job.Operations.Group if o.Name != obj.Name]
     job.Operations.Group = others[:position] + [obj] + others[position:]
+    use_work_plane(obj)
     return obj
 
 
