@@ -468,8 +468,11 @@ def step_carve(out):
     panel.set_values({"ScallopHeight": 0.1, "RestTools": "4"})
     pump(0.1)
     out["message_big_rest_tool"] = panel.messages.label.text()
+    flat = panel.widgets["FlatPattern"]
+    out["flat_patterns"] = [flat.itemText(k) for k in range(flat.count())]
+    out["flat_default"] = flat.currentText()
     panel.set_values({"ScallopHeight": 0.1, "CellCount": 600, "DirectionCount": 300, "OrientationCount": 300,
-                      "Kinematics": "3-Axis", "RestTools": "2"})
+                      "Kinematics": "3-Axis", "RestTools": "2", "FlatPattern": "Zigzag"})
     pump(0.1)
     started = time.time()
     out["ok_enabled"] = click_ok()
@@ -483,6 +486,7 @@ def step_carve(out):
         out["tool_numbers"] = [[int(op.ToolController.ToolNumber) for op in ops] for _, _, ops in carving.jobs]
         out["setups"] = carving.setups.SetupCount
         out["op_machines"] = sorted({json.loads(op.Machine)["name"] for _, _, ops in carving.jobs for op in ops})
+        out["flat_pattern"] = carving.options.flat_pattern
         context["carving"] = carving
     out["added_objects"] = len(document.Objects) - before
 

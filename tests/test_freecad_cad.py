@@ -6,6 +6,7 @@ import json
 import os
 import subprocess
 import tempfile
+import types
 import unittest
 
 import FreeCAD
@@ -170,6 +171,51 @@ class TestCadParts(unittest.TestCase):
         self.assertEqual(measure.returncode, 0, measure.stdout[-2000:] + measure.stderr[-2000:])
         self.assertIn("gouge", measure.stdout)
 
+
+    def test_a_cad_parts_faces_stay_with_its_mesh_in_the_document_and_the_analysis(self):
+        from dscarver_wb.app import accessibility
+        from dscarver_wb.app.partmesh import FACE_GROUPS, mesh_to_feature
+        from dscarver_wb.gui.accessibility_view import face_groups_of_cells
+
+        solid = Part.makeBox(24, 18, 8)
+        solid = solid.makeFillet(3.0, solid.Edges)
+        mesh = mesh_from_object(self.feature(solid), CadMeshing(max_edge=1.5))
+        part = mesh_to_feature(self.doc, mesh, "Pad")
+        analysis = accessibility.create(self.doc, part, CellCount=300, DirectionCount=150, OrientationCount=100)
+        self.doc.recompute()
+        self.assertNotIn("Invalid", analysis.State, analysis.getStatusString())
+        # Saved and opened again: the facets still know their B-rep faces, and so does the analysis.
+        path = os.path.join(self.folder.name, "pad.FCStd")
+        self.doc.saveAs(path)
+        FreeCAD.closeDocument(self.doc.Name)
+        self.doc = FreeCAD.openDocument(path)
+        part, analysis = self.doc.getObject("Pad"), self.doc.getObject("Accessibility")
+        self.assertEqual(list(getattr(part, FACE_GROUPS)), mesh.face_groups.tolist())
+        np.testing.assert_array_equal(mesh_from_object(part).face_groups, mesh.face_groups)
+        result = analysis.Proxy.result(analysis)
+        np.testing.assert_array_equal(result.mesh.face_groups, mesh.face_groups)
+        # What the views colour by face: every cell-mesh triangle lies on the B-rep face of the
+        # part's triangle it came from, and each of the pad's 26 faces (6 planes, 12 fillets, 8
+        # corners) shows.
+        groups = face_groups_of_cells(result)
+        self.assertEqual(len(np.unique(groups)), len(solid.Faces))
+        centres = face_centroids(result.cells.mesh.vertices, result.cells.mesh.faces)
+        for face in (0, 5, 20):
+            inside = centres[groups == face]
+            distance = [solid.Faces[face].distToShape(Part.Vertex(*c))[0] for c in inside[:20]]
+            self.assertLess(max(distance), 0.05)
+        # The view's scene: one colour per triangle, as many colours as faces.
+        from pivy import coin
+
+        from dscarver_wb.gui.accessibility_view import ViewProviderAccessibility
+
+        root = coin.SoSeparator()
+        view = types.SimpleNamespace(Object=types.SimpleNamespace(ViewObject=types.SimpleNamespace(ColorBy="Face")))
+        ViewProviderAccessibility.draw(view, root, result)
+        material = root.getChild(0).getChild(1)
+        colours = np.array([tuple(c.getValue()) for c in material.diffuseColor])
+        self.assertEqual(len(colours), len(result.cells.mesh.faces))
+        self.assertEqual(len(np.unique(np.round(colours, 4), axis=0)), min(len(solid.Faces), 20))  # tab20's colours
 
 
 class TestCadSetups(unittest.TestCase):

@@ -17,13 +17,18 @@ CAD_FORMATS = ("step", "stp", "iges", "igs", "brep", "brp")
 STOCK_DEFLECTION_MM = 0.05
 
 
+FACE_GROUPS = "FaceGroups"     # a Mesh::Feature's B-rep face per facet, when it was meshed from a CAD part
+
+
 def mesh_from_object(obj, meshing: CadMeshing | None = None) -> TriMesh:
     """The surface of a Mesh::Feature or of any object with a Part shape (a Part feature, a
     PartDesign Body, a compound of one solid), in document mm, with the object's placement applied."""
     label = getattr(obj, "Label", getattr(obj, "Name", "object"))
     if hasattr(obj, "Mesh") and hasattr(obj.Mesh, "Topology"):
         points, facets = obj.Mesh.Topology  # Topology is already placed in document coordinates
-        return _from_topology(points, facets, label, "Mesh::Feature")
+        groups = list(getattr(obj, FACE_GROUPS, None) or [])
+        return _from_topology(points, facets, label, "Mesh::Feature",
+                              np.array(groups) if len(groups) == len(facets) else None)
     shape = getattr(obj, "Shape", None)
     if shape is None:
         raise InputError(f"'{label}' is neither a mesh nor a Part shape", label,
@@ -131,12 +136,12 @@ def read_cad(path: str):
     return shape
 
 
-def _from_topology(points, facets, label: str, origin: str) -> TriMesh:
+def _from_topology(points, facets, label: str, origin: str, groups=None) -> TriMesh:
     V = np.array([(p.x, p.y, p.z) for p in points], dtype=np.float64).reshape(-1, 3)
     F = np.array(facets, dtype=np.int64).reshape(-1, 3)
     if not len(F):
         raise InputError(f"'{label}' has no triangles", label, "select an object with a surface")
-    return TriMesh(V, F, label, (f"from FreeCAD: {origin}",))
+    return TriMesh(V, F, label, (f"from FreeCAD: {origin}",), groups)
 
 
 def mesh_to_feature(document, mesh: TriMesh, name: str = "Part"):
@@ -156,6 +161,10 @@ def mesh_to_feature(document, mesh: TriMesh, name: str = "Part"):
     feature = document.addObject("Mesh::Feature", name)
     feature.Mesh = kernel
     feature.Label = mesh.name
+    if mesh.face_groups is not None:    # a CAD part's faces, kept with the document (segments are not saved)
+        feature.addProperty("App::PropertyIntegerList", FACE_GROUPS, "Mesh",
+                            "The B-rep face (index in the CAD part's faces) of each facet")
+        setattr(feature, FACE_GROUPS, [int(g) for g in mesh.face_groups])
     return feature
 
 

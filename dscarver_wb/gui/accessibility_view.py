@@ -1,6 +1,7 @@
 """GUI view of `DSCarver Accessibility`: the part coloured by how many orientations reach each cell
-(the paper's figure 6c), and beside it the Gaussian sphere coloured by how many cells each
-orientation reaches (a point u on the sphere is the orientation with the part's u pointing up)."""
+(the paper's figure 6c), or by B-rep face for a part meshed from CAD (ColorBy), and beside it the
+Gaussian sphere coloured by how many cells each orientation reaches (a point u on the sphere is
+the orientation with the part's u pointing up)."""
 
 from __future__ import annotations
 
@@ -9,13 +10,34 @@ from pivy import coin
 from scipy.spatial import cKDTree
 
 from ..app.feature import Stateless
-from ..colours import count_colours
+from ..colours import count_colours, label_colours
 from ..core.errors import DSCarverError
 from ..core.geometry.mesh import bounding_box, longest_side
 from ..core.samples.models import icosphere
 from ..environment import resource
 
 SPHERE_SUBDIVISIONS = 4
+REACH_MODES = ["Reach", "Face"]
+
+
+def face_groups_of_cells(accessibility) -> np.ndarray:
+    """The B-rep face each triangle of the cell mesh lies on (a part meshed from CAD), or all 0
+    for a mesh, which has no faces."""
+    groups = accessibility.mesh.face_groups
+    cells = accessibility.cells
+    return np.zeros(len(cells.mesh.faces), dtype=np.int64) if groups is None else groups[cells.parent_face]
+
+
+def add_colour_by(vobj, modes: list, tip: str) -> None:
+    """The ColorBy choice, added to (or completed on) views of documents saved before it had `modes`."""
+    if "ColorBy" not in vobj.PropertiesList:
+        vobj.addProperty("App::PropertyEnumeration", "ColorBy", "Display", tip)
+        vobj.ColorBy = modes
+        return
+    if list(vobj.getEnumerationsOfProperty("ColorBy")) != modes:
+        current = vobj.ColorBy
+        vobj.ColorBy = modes
+        vobj.ColorBy = current if current in modes else modes[0]
 
 
 def face_set(vertices: np.ndarray, faces: np.ndarray, colours: np.ndarray, per_vertex: bool) -> coin.SoSeparator:
@@ -120,10 +142,26 @@ class ResultView(Stateless):
 class ViewProviderAccessibility(ResultView):
     MODE, ICON, INPUT = "Reach", "accessibility.svg", "Part"
     PANEL = "AccessibilityPanel"
+    COLOUR_TIP = "Colour the part by how many orientations reach each cell, or by the CAD part's B-rep faces"
+
+    def __init__(self, vobj):
+        add_colour_by(vobj, REACH_MODES, self.COLOUR_TIP)
+        super().__init__(vobj)
+
+    def attach(self, vobj):
+        add_colour_by(vobj, REACH_MODES, self.COLOUR_TIP)   # documents saved before the property existed
+        super().attach(vobj)
+
+    def onChanged(self, vobj, prop):
+        if prop == "ColorBy":
+            self.rebuild()
 
     def draw(self, root, result):
         cells = result.cells
-        colours = count_colours(result.reach[cells.face_cell])
+        if getattr(self.Object.ViewObject, "ColorBy", "Reach") == "Face":
+            colours = label_colours(face_groups_of_cells(result))
+        else:
+            colours = count_colours(result.reach[cells.face_cell])
         root.addChild(face_set(cells.mesh.vertices, cells.mesh.faces, colours, per_vertex=False))
         lo, hi = bounding_box(cells.mesh.vertices)
         radius = 0.3 * longest_side(cells.mesh.vertices)

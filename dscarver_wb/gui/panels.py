@@ -348,7 +348,8 @@ class CarvePanel(FormPanel):
 
     UI = "carve.ui"
     NAMES = ("CutterDiameter", "FluteLength", "ShankDiameter", "RestTools", "ScallopHeight", "Feed", "Spindle",
-             "Pattern", "Kinematics", "Solver", "CellCount", "DirectionCount", "OrientationCount", "Machine",
+             "Pattern", "FlatPattern", "Kinematics", "Solver", "CellCount", "DirectionCount", "OrientationCount",
+             "Machine",
              "RoughTool", "Stock", "Allowance", "StepDown", "Hold")
     GENERIC = QT_TRANSLATE_NOOP("DSCarver", "(generic: the kinematics above)")
 
@@ -360,6 +361,7 @@ class CarvePanel(FormPanel):
         super().__init__()
         self.part = part
         fill(self.widgets["Pattern"], PATTERNS.labels)
+        fill(self.widgets["FlatPattern"], PATTERNS.labels)
         fill(self.widgets["Kinematics"], KINEMATICS.props)
         fill(self.widgets["Solver"], SOLVERS.props)
         fill(self.widgets["Machine"], [translate("DSCarver", self.GENERIC)] + machine_names([resource("machines")]))
@@ -368,6 +370,7 @@ class CarvePanel(FormPanel):
                          "ShankDiameter": o.shank_diameter or 0.0, "RestTools": "",
                          "ScallopHeight": o.scallop, "Feed": o.feed,
                          "Spindle": o.spindle, "Pattern": PATTERNS.label(o.pattern),
+                         "FlatPattern": PATTERNS.label(o.flat_pattern),
                          "Kinematics": KINEMATICS.prop(o.kinematics), "Solver": SOLVERS.prop(setups.solver),
                          "CellCount": access.cell_count, "DirectionCount": access.direction_count,
                          "OrientationCount": access.orientation_count, "RoughTool": 0.0, "Stock": o.stock,
@@ -383,7 +386,8 @@ class CarvePanel(FormPanel):
         machine = find_machine(v["Machine"], [resource("machines")]) if chosen > 0 else None
         return CarveOptions(machine=machine, cutter_diameter=v["CutterDiameter"], flute_length=v["FluteLength"] or None,
                             shank_diameter=v["ShankDiameter"] or None, scallop=v["ScallopHeight"],
-                            pattern=PATTERNS.key(v["Pattern"]), kinematics=KINEMATICS.key(v["Kinematics"]),
+                            pattern=PATTERNS.key(v["Pattern"]), flat_pattern=PATTERNS.key(v["FlatPattern"]),
+                            kinematics=KINEMATICS.key(v["Kinematics"]),
                             feed=v["Feed"], spindle=v["Spindle"], rest_tools=parse_rest_tools(v["RestTools"]),
                             accessibility={"CellCount": v["CellCount"], "DirectionCount": v["DirectionCount"],
                                            "OrientationCount": v["OrientationCount"]},

@@ -1,4 +1,5 @@
-"""GUI view of `DSCarver Setups`: the part coloured by patch (or by setup, the ColorBy property),
+"""GUI view of `DSCarver Setups`: the part coloured by patch (or by setup, or by the CAD part's B-rep
+face: the ColorBy property),
 with each patch's tool axis drawn from the patch's middle, and each setup's frame (ShowSetupFrames):
 the machine table under the part as that setup clamps it, with the machine's axes."""
 
@@ -9,9 +10,10 @@ from pivy import coin
 
 from ..colours import label_colours
 from ..core.geometry.mesh import longest_side
-from .accessibility_view import ResultView, face_set
+from .accessibility_view import ResultView, add_colour_by, face_groups_of_cells, face_set
 
-COLOUR_MODES = ["Patch", "Setup"]
+COLOUR_MODES = ["Patch", "Setup", "Face"]
+COLOUR_TIP = "Colour the part by patch, by setup, or by the CAD part's B-rep faces"
 
 
 def axis_lines(starts: np.ndarray, ends: np.ndarray, colours: np.ndarray) -> coin.SoSeparator:
@@ -91,12 +93,12 @@ class ViewProviderSetups(ResultView):
     PANEL = "SetupsPanel"
 
     def __init__(self, vobj):
-        vobj.addProperty("App::PropertyEnumeration", "ColorBy", "Display", "Colour the part by patch or by setup")
-        vobj.ColorBy = COLOUR_MODES
+        add_colour_by(vobj, COLOUR_MODES, COLOUR_TIP)
         add_view_properties(vobj)
         super().__init__(vobj)
 
     def attach(self, vobj):
+        add_colour_by(vobj, COLOUR_MODES, COLOUR_TIP)     # documents saved before "Face" existed
         add_view_properties(vobj)   # documents saved before the property existed
         super().attach(vobj)
 
@@ -107,17 +109,19 @@ class ViewProviderSetups(ResultView):
     def draw(self, root, result):
         colour_by = getattr(self.Object.ViewObject, "ColorBy", "Patch")
         cells = result.accessibility.cells
-        labels = result.cell_patch if colour_by == "Patch" else result.cell_setup
-        root.addChild(face_set(cells.mesh.vertices, cells.mesh.faces,
-                               label_colours(labels[cells.face_cell]), per_vertex=False))
+        if colour_by == "Face":
+            labels = face_groups_of_cells(result.accessibility)
+        else:
+            labels = (result.cell_patch if colour_by == "Patch" else result.cell_setup)[cells.face_cell]
+        root.addChild(face_set(cells.mesh.vertices, cells.mesh.faces, label_colours(labels), per_vertex=False))
         if result.patches:
             length = 0.15 * longest_side(cells.mesh.vertices)
             sites = cells.samples.points
             starts = np.array([sites[p.cells[np.argmin(np.linalg.norm(sites[p.cells] - sites[p.cells].mean(axis=0),
                                                                       axis=1))]] for p in result.patches])
             ends = starts + length * np.array([p.axis for p in result.patches])
-            ids = np.arange(len(result.patches)) if colour_by == "Patch" else \
-                np.array([p.setup for p in result.patches])
+            ids = np.array([p.setup for p in result.patches]) if colour_by == "Setup" else \
+                np.arange(len(result.patches))
             root.addChild(axis_lines(starts, ends, 0.5 * label_colours(ids)))  # darker than the patch
         if getattr(self.Object.ViewObject, "ShowSetupFrames", True):
             root.addChild(setup_frames(result.setups, cells.mesh.vertices))

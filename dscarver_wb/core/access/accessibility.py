@@ -237,8 +237,9 @@ class Accessibility:
                 "cutter": self.cutter.as_dict(), "settings": asdict(self.settings),
                 "timings": self.timings, "counts": self.counts, "sample_radius": c.samples.radius}
         buffer = io.BytesIO()
+        groups = {} if self.mesh.face_groups is None else {"mesh_face_groups": self.mesh.face_groups}
         np.savez_compressed(
-            buffer, meta=np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8),
+            buffer, **groups, meta=np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8),
             mesh_vertices=self.mesh.vertices, mesh_faces=self.mesh.faces,
             cell_vertices=c.mesh.vertices, cell_faces=c.mesh.faces, parent_face=c.parent_face,
             face_cell=c.face_cell, cell_area=c.cell_area, adjacency_row=adjacency.row,
@@ -266,7 +267,8 @@ class Accessibility:
         if meta.get("format") != "dscarver-accessibility/1":
             raise InputError("not a DSCarver accessibility result", path, "recompute the analysis")
         n = len(data["cell_area"])
-        mesh = TriMesh(data["mesh_vertices"], data["mesh_faces"], meta["name"])
+        mesh = TriMesh(data["mesh_vertices"], data["mesh_faces"], meta["name"],
+                       face_groups=data["mesh_face_groups"] if "mesh_face_groups" in data.files else None)
         samples = SurfaceSamples(data["site_points"], data["site_faces"], data["site_bary"],
                                  data["site_normals"], meta["sample_radius"])
         adjacency = sp.csr_matrix((data["adjacency_length"], (data["adjacency_row"], data["adjacency_col"])),
