@@ -236,6 +236,10 @@ def test_carve_with_the_contour_pattern_on_a_tilting_table(tmp_path):
     # At these coarse settings (0.15 mm target, 400 cells) the tee's sharp inside corners and
     # the strips beside them are most of what misses the target.
     assert summary["within_1.1_target"] > 0.88 and summary["gouge_mm"] < 3e-3
+    # The corners no orientation reaches are in the sheet; measured without them, more is within.
+    assert sheet["unreached_regions"] and all(r["triangles"] for r in sheet["unreached_regions"])
+    assert 0.9 < summary["reachable_share"] < 1.0
+    assert summary["within_1.1_target_reachable"] > summary["within_1.1_target"]
     assert summary["time_s"] > sum(p["path_length_mm"] for p in summary["programs"]) / (500 / 60.0)
     bad = run("measure", model, model)
     assert bad.returncode == 2 and "setup sheet" in bad.stderr and "Traceback" not in bad.stderr

@@ -143,6 +143,39 @@ class TestCadParts(unittest.TestCase):
         self.assertEqual(len(features), 1, features)
         self.assertIn("diameter 3.00 mm, 10.00 mm deep, axis (0.00, 0.00, 1.00)", features[0])
         self.assertIn("at (8.00, 15.00, 5.00)", features[0])
+        # Both holes are narrower than twice the ball: a drill's or a boring bar's, not the ball's.
+        holes = [n for n in mesh.notes if n.startswith("hole feature")]
+        self.assertEqual(len(holes), 1, holes)                     # the 3 mm one has its note above
+        self.assertIn("diameter 6.00 mm, 10.00 mm deep", holes[0])
+        cylinders = [k for k, f in enumerate(block.Faces) if isinstance(f.Surface, Part.Cylinder)
+                     and f.Surface.Radius > 1.2]                   # not the boss (radius 1)
+        self.assertEqual(sorted(mesh.hole_groups), sorted(cylinders))
+
+    def test_a_round_hole_is_left_to_drilling_and_no_patch_finishes_it(self):
+        from dscarver_wb.core.setups.decomposition import decompose
+
+        block = Part.makeBox(30, 24, 12)
+        block = block.cut(Part.makeCylinder(2.5, 30, FreeCAD.Vector(15, 12, -10)))    # 5 mm, through
+        block = block.cut(Part.makeCylinder(6.0, 30, FreeCAD.Vector(0, 0, -10)))       # a quarter round: no hole
+        block = block.removeSplitter()
+        mesh = mesh_from_object(self.feature(block), CadMeshing.for_cutter(4.0, 0.05))
+        hole = [k for k, f in enumerate(block.Faces) if isinstance(f.Surface, Part.Cylinder) and f.Surface.Radius < 3]
+        self.assertEqual(list(mesh.hole_groups), hole)
+        result = analyse(mesh, Cutter(), AccessibilitySettings(cell_count=600, direction_count=300,
+                                                               orientation_count=200))
+        on_hole = np.isin(mesh.face_groups[result.cells.parent_face], hole)
+        drilled_faces = result.drilled[result.cells.face_cell]
+        self.assertGreater(np.mean(drilled_faces[on_hole]), 0.95)          # the hole's wall ...
+        self.assertLess(np.mean(drilled_faces[~on_hole]), 0.01)           # ... and nothing else
+        regions = [r for r in result.inaccessible_regions() if r["reason"].startswith("a round hole")]
+        self.assertAlmostEqual(sum(r["area"] for r in regions), np.pi * 5.0 * 12.0, delta=0.05 * np.pi * 60)
+        decomposition = decompose(result)
+        self.assertTrue((decomposition.cell_patch[result.drilled] < 0).all())
+        # The quarter round, concave but open, is finished like any other face.
+        quarter = [k for k, f in enumerate(block.Faces) if isinstance(f.Surface, Part.Cylinder) and f.Surface.Radius > 5]
+        on_quarter = np.isin(mesh.face_groups[result.cells.parent_face], quarter)
+        finished = decomposition.cell_patch[result.cells.face_cell] >= 0
+        self.assertGreater(np.mean(finished[on_quarter]), 0.9)
 
     def test_inspect_and_carve_take_a_step_file_and_measure_reads_it_back(self):
         solid = Part.makeBox(24, 18, 8)
@@ -231,7 +264,10 @@ class TestCadSetups(unittest.TestCase):
         self.assertEqual(ups, [(0.0, 0.0, -1.0), (0.0, 0.0, 1.0)])    # square to the top and the bottom
         tilt = [np.degrees(np.arccos(np.clip(p.machine_axis[2], -1, 1))) for p in decomposition.patches]
         area = [result.cells.cell_area[p.cells].sum() for p in decomposition.patches]
-        self.assertLess(np.average(tilt, weights=area), 30.0)          # the sideways covers: 77-83 degrees
+        # The sideways covers: 77-83 degrees. The four walls need a tilt of 45 degrees or more from
+        # above or below; the holes, nearly upright, are no longer in it (left to drilling).
+        self.assertLess(np.average(tilt, weights=area), 35.0)
+        self.assertLessEqual(len(decomposition.patches), 12)
 
 
     def test_a_pockets_floor_and_the_blocks_top_are_each_one_flat_patch_cut_square(self):

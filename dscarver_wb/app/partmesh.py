@@ -5,6 +5,7 @@ core.geometry.cadmesh, every triangle knowing its B-rep face, and their narrow f
 from __future__ import annotations
 
 import os
+from dataclasses import replace
 
 import numpy as np
 
@@ -18,6 +19,7 @@ STOCK_DEFLECTION_MM = 0.05
 
 
 FACE_GROUPS = "FaceGroups"     # a Mesh::Feature's B-rep face per facet, when it was meshed from a CAD part
+HOLE_GROUPS = "HoleFaces"      # ... and those of its faces that are holes left to drilling
 
 
 def mesh_from_object(obj, meshing: CadMeshing | None = None) -> TriMesh:
@@ -27,8 +29,9 @@ def mesh_from_object(obj, meshing: CadMeshing | None = None) -> TriMesh:
     if hasattr(obj, "Mesh") and hasattr(obj.Mesh, "Topology"):
         points, facets = obj.Mesh.Topology  # Topology is already placed in document coordinates
         groups = list(getattr(obj, FACE_GROUPS, None) or [])
-        return _from_topology(points, facets, label, "Mesh::Feature",
-                              np.array(groups) if len(groups) == len(facets) else None)
+        mesh = _from_topology(points, facets, label, "Mesh::Feature", np.array(groups) if len(groups) == len(facets) else None)
+        holes = tuple(getattr(obj, HOLE_GROUPS, None) or ())
+        return replace(mesh, hole_groups=holes) if holes and mesh.face_groups is not None else mesh
     shape = getattr(obj, "Shape", None)
     if shape is None:
         raise InputError(f"'{label}' is neither a mesh nor a Part shape", label,
@@ -59,8 +62,11 @@ def mesh_from_shape(shape, label: str = "shape", meshing: CadMeshing | None = No
             raise
         body = split
         cad = mesh_brep_text(body.exportBrepToString(), label, meshing)
-    notes = cad.mesh.notes + tuple(narrow_holes(body, meshing.ball_diameter))
-    return TriMesh(cad.mesh.vertices, cad.mesh.faces, label, notes, cad.face_of_triangle)
+    holes = [h for h in round_holes(body) if h["diameter"] < meshing.hole_factor * meshing.ball_diameter]
+    notes = cad.mesh.notes + tuple(narrow_holes(body, meshing.ball_diameter)) + tuple(
+        hole_note(h, meshing.ball_diameter) for h in holes if h["diameter"] >= meshing.ball_diameter)
+    return TriMesh(cad.mesh.vertices, cad.mesh.faces, label, notes, cad.face_of_triangle,
+                   tuple(sorted(f for h in holes for f in h["faces"])))
 
 
 def _split_closed_faces(solid):
@@ -123,6 +129,51 @@ def narrow_holes(shape, ball_diameter: float) -> list[str]:
     return lines
 
 
+def round_holes(shape) -> list[dict]:
+    """The round holes of `shape`: concave cylindrical faces (material outside the cylinder) that
+    close around their axis, alone or with others on the same axis and radius (a STEP file often
+    splits a hole in halves); per hole its faces (0-based), diameter, depth, axis and centre."""
+    import Part
+
+    pieces = []
+    for index, face in enumerate(shape.Faces):
+        surface = face.Surface
+        if not isinstance(surface, Part.Cylinder):
+            continue
+        u0, u1, v0, v1 = face.ParameterRange
+        point, normal = face.valueAt(0.5 * (u0 + u1), 0.5 * (v0 + v1)), face.normalAt(0.5 * (u0 + u1), 0.5 * (v0 + v1))
+        axis = np.array(surface.Axis.normalize(), float)
+        centre = np.array(surface.Center, float)
+        towards = centre - np.array(point, float)
+        towards -= axis * towards.dot(axis)
+        if np.dot(np.array(normal, float), towards) <= 0:     # a boss, not a hole
+            continue
+        pieces.append({"face": index, "radius": float(surface.Radius), "axis": axis, "centre": centre,
+                       "turn": abs(u1 - u0), "span": (min(v0, v1), max(v0, v1)), "mass": np.array(face.CenterOfMass, float)})
+    holes, used = [], set()
+    for i, a in enumerate(pieces):
+        if i in used:
+            continue
+        same = [j for j, b in enumerate(pieces) if j not in used and abs(b["radius"] - a["radius"]) < 1e-6
+                and abs(abs(np.dot(a["axis"], b["axis"])) - 1.0) < 1e-9
+                and np.linalg.norm(np.cross(b["centre"] - a["centre"], a["axis"])) < 1e-6]
+        if sum(pieces[j]["turn"] for j in same) < 2.0 * np.pi * (1.0 - 1e-6):
+            continue                    # a slot end or an inside fillet: not a whole hole
+        used.update(same)
+        depth = max(pieces[j]["span"][1] - pieces[j]["span"][0] for j in same)
+        holes.append({"faces": [pieces[j]["face"] for j in same], "diameter": 2.0 * a["radius"], "depth": float(depth),
+                      "axis": a["axis"].tolist(), "centre": np.mean([pieces[j]["mass"] for j in same], axis=0).tolist()})
+    return holes
+
+
+def hole_note(hole: dict, ball_diameter: float) -> str:
+    faces = ", ".join(f"Face{f + 1}" for f in hole["faces"])
+    (ax, ay, az), (cx, cy, cz) = hole["axis"], hole["centre"]
+    return (f"hole feature: {faces}, a round hole of diameter {hole['diameter']:.2f} mm, {hole['depth']:.2f} mm deep, "
+            f"axis ({ax:.2f}, {ay:.2f}, {az:.2f}) at ({cx:.2f}, {cy:.2f}, {cz:.2f}): left to drilling or boring, "
+            f"not finished with the {ball_diameter:g} mm ball")
+
+
 def read_cad(path: str):
     """The shape of a STEP, IGES or BREP file, by FreeCAD's Part."""
     import FreeCAD  # noqa: F401  (Part crashes when imported before FreeCAD has started)
@@ -165,6 +216,10 @@ def mesh_to_feature(document, mesh: TriMesh, name: str = "Part"):
         feature.addProperty("App::PropertyIntegerList", FACE_GROUPS, "Mesh",
                             "The B-rep face (index in the CAD part's faces) of each facet")
         setattr(feature, FACE_GROUPS, [int(g) for g in mesh.face_groups])
+        if mesh.hole_groups:
+            feature.addProperty("App::PropertyIntegerList", HOLE_GROUPS, "Mesh",
+                                "The B-rep faces (indices) that are round holes left to drilling or boring")
+            setattr(feature, HOLE_GROUPS, list(mesh.hole_groups))
     return feature
 
 

@@ -23,6 +23,8 @@ The paper's section 4 ("Accessibility cones", "Point accessibility", "Cell acces
 6. An object orientation u (the part direction that points up on the machine table) reaches a cell
    when some free direction of the cell lies within the machine's tilt limit of u: cells x
    directions times directions x orientations, one boolean matrix product.
+Cells on a CAD part's round holes narrower than twice the ball (TriMesh.hole_groups, from the
+B-rep) are left to drilling or boring: no direction is free for them, and they are reported so.
 Cells no orientation reaches are reported (area, place, reason), never dropped.
 """
 
@@ -41,7 +43,7 @@ from ..errors import InputError, MeshError
 from ..timing import Stopwatch
 from ..geometry import validation
 from ..geometry.features import feature_directions
-from ..geometry.mesh import TriMesh, face_normals, longest_side, vertex_normals
+from ..geometry.mesh import TriMesh, face_areas, face_normals, longest_side, vertex_normals
 from ..geometry.spatial import NearestPoints, RayScene
 from .cells import SurfaceCells, SurfaceSamples, voronoi_cells
 from .cutter import Body, Cutter
@@ -56,7 +58,8 @@ ANGLE_EPS = 1e-6
 PAIR_BATCH = 1 << 16
 
 REASONS = ("reachable", "ball does not fit", "cutter collides in every direction",
-           "no free direction within the tilt limit")
+           "no free direction within the tilt limit", "a round hole, left to drilling or boring")
+HOLE_REASON = 4
 
 
 @dataclass(frozen=True)
@@ -123,6 +126,7 @@ class Accessibility:
     ball_residual: np.ndarray       # (N,) mm: most material the ball leaves on a probe of the cell
     timings: dict = field(default_factory=dict)   # stage -> seconds
     counts: dict = field(default_factory=dict)    # probes, rays cast, ...
+    drilled: np.ndarray | None = None   # (N,) bool: on a round hole left to drilling (hole_cells)
 
     @property
     def cell_count(self) -> int:
@@ -182,6 +186,8 @@ class Accessibility:
         reason[blocked & ~self.ball_fits] = 1
         reason[blocked & self.ball_fits & ~self.cell_directions.any(axis=1)] = 2
         reason[blocked & self.ball_fits & self.cell_directions.any(axis=1)] = 3
+        if self.drilled is not None:
+            reason[self.drilled] = HOLE_REASON
         return reason
 
     def inaccessible_regions(self) -> list[dict]:
@@ -202,7 +208,7 @@ class Accessibility:
                 "cells": blocked[members].tolist(),
                 "area": float(weights.sum()),
                 "centre": (weights @ sites[members] / max(weights.sum(), 1e-300)).tolist(),
-                "reason": REASONS[int(np.bincount(reasons[members], weights, minlength=4).argmax())],
+                "reason": REASONS[int(np.bincount(reasons[members], weights, minlength=len(REASONS)).argmax())],
             })
         return sorted(regions, key=lambda r: -r["area"])
 
@@ -237,7 +243,10 @@ class Accessibility:
                 "cutter": self.cutter.as_dict(), "settings": asdict(self.settings),
                 "timings": self.timings, "counts": self.counts, "sample_radius": c.samples.radius}
         buffer = io.BytesIO()
-        groups = {} if self.mesh.face_groups is None else {"mesh_face_groups": self.mesh.face_groups}
+        groups = {} if self.mesh.face_groups is None else {
+            "mesh_face_groups": self.mesh.face_groups, "mesh_hole_groups": np.array(self.mesh.hole_groups, np.int64)}
+        if self.drilled is not None:
+            groups["drilled"] = self.drilled
         np.savez_compressed(
             buffer, **groups, meta=np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8),
             mesh_vertices=self.mesh.vertices, mesh_faces=self.mesh.faces,
@@ -267,8 +276,10 @@ class Accessibility:
         if meta.get("format") != "dscarver-accessibility/1":
             raise InputError("not a DSCarver accessibility result", path, "recompute the analysis")
         n = len(data["cell_area"])
+        stored = set(data.files)
         mesh = TriMesh(data["mesh_vertices"], data["mesh_faces"], meta["name"],
-                       face_groups=data["mesh_face_groups"] if "mesh_face_groups" in data.files else None)
+                       face_groups=data["mesh_face_groups"] if "mesh_face_groups" in stored else None,
+                       hole_groups=tuple(data["mesh_hole_groups"].tolist()) if "mesh_hole_groups" in stored else ())
         samples = SurfaceSamples(data["site_points"], data["site_faces"], data["site_bary"],
                                  data["site_normals"], meta["sample_radius"])
         adjacency = sp.csr_matrix((data["adjacency_length"], (data["adjacency_row"], data["adjacency_col"])),
@@ -281,7 +292,7 @@ class Accessibility:
                    np.unpackbits(data["cell_directions"], axis=1, count=D).astype(bool),
                    np.unpackbits(data["cell_orientations"], axis=1, count=O).astype(bool),
                    data["ball_fits"].astype(bool), data["ball_residual"], meta["timings"],
-                   meta["counts"])
+                   meta["counts"], data["drilled"].astype(bool) if "drilled" in stored else None)
 
 
 def check_part(mesh: TriMesh, cutter: Cutter, open_surface: bool = False) -> None:
@@ -521,7 +532,22 @@ def analyse(mesh: TriMesh, cutter: Cutter, settings: AccessibilitySettings = Acc
     cell_residual = np.zeros(n)
     incidence = probes.incidence.tocoo()
     np.maximum.at(cell_residual, incidence.row, residual[incidence.col])
+    drilled = hole_cells(mesh, cells)
+    cell_directions[drilled] = False
+    counts["hole_cells"] = int(drilled.sum())
     cell_orientations = (cell_directions.astype(np.float32) @ within.astype(np.float32)) > 0.5
     lap("orientations")
     return Accessibility(mesh, cutter, settings, cells, directions, orientations, cell_directions,
-                         cell_orientations, cell_fits, cell_residual, timings, counts)
+                         cell_orientations, cell_fits, cell_residual, timings, counts,
+                         drilled if drilled.any() else None)
+
+
+def hole_cells(mesh: TriMesh, cells: SurfaceCells) -> np.ndarray:
+    """(N,) the cells lying mostly on the round holes of `mesh` (TriMesh.hole_groups): left to
+    drilling or boring. All False for a mesh without them."""
+    if not mesh.hole_groups or mesh.face_groups is None:
+        return np.zeros(cells.count, dtype=bool)
+    on_hole = np.isin(mesh.face_groups[cells.parent_face], mesh.hole_groups)
+    area = face_areas(cells.mesh.vertices, cells.mesh.faces)
+    share = np.bincount(cells.face_cell, weights=area * on_hole, minlength=cells.count)
+    return share > 0.5 * np.maximum(np.bincount(cells.face_cell, weights=area, minlength=cells.count), 1e-300)

@@ -538,15 +538,18 @@ class RestResult:
 
 
 def rest_rounds(mesh: TriMesh, part: TriMesh, swept: list, target: float, cutters: list, candidates: list,
-                realise, settings: RestSettings = RestSettings(), progress=None) -> RestResult:
+                realise, settings: RestSettings = RestSettings(), progress=None, skip=None) -> RestResult:
     """The rest finishing of `mesh` (the cell mesh; `part` the whole part the cutters must clear)
     after the sweeps `swept` [(runs of centres, radius)] of the finishing: for each cutter, largest
     first, plan_round, then `realise(n, round)` -> the FinishingPaths of its patches (made here with
-    finish_rest, or by the document's operations), whose sweep counts for the next cutter."""
+    finish_rest, or by the document's operations), whose sweep counts for the next cutter. Faces
+    `skip` (a mask: round holes left to drilling) are no rest tool's."""
     areas = face_areas(mesh.vertices, mesh.faces)
     if progress:
         progress("rest finishing: the residual of the finishing", 0.0)
     residual = face_residual(mesh, swept, target, settings.sample_spacing, seed=settings.seed)
+    if skip is not None:
+        residual[np.asarray(skip, bool)] = 0.0
     before = float(areas[left_faces(residual, target)].sum())
     probe = ReachProbe(mesh, part, target)
     rounds = []

@@ -37,6 +37,8 @@ class CadMeshing:
     chord: float = 0.005        # surface-to-triangle distance: a quarter of the 0.02 mm scallop
     min_edge: float = 0.05      # floor, for fillets far tighter than any ball
     ball_diameter: float = 4.0  # the cutter the part is meshed for: features narrower are reported
+    hole_factor: float = 2.0    # round holes narrower than this times the ball are left to drilling
+                                # or boring, not ball finished (0: every hole is finished)
 
     @classmethod
     def for_cutter(cls, ball_diameter: float, scallop: float) -> "CadMeshing":

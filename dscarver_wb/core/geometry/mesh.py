@@ -23,6 +23,8 @@ class TriMesh:
     notes: tuple = field(default=())  # facts the reader established (e.g. STL welding), for reports
     # (m,) the B-rep face each triangle lies on, for parts meshed from CAD (core.geometry.cadmesh)
     face_groups: np.ndarray | None = None
+    # the face groups that are round holes left to drilling or boring (not ball finished)
+    hole_groups: tuple = ()
 
     def __post_init__(self):
         V = np.ascontiguousarray(self.vertices, dtype=np.float64)
@@ -41,6 +43,8 @@ class TriMesh:
                 raise InputError(f"face groups must give one group per face ({len(F)}), got shape {groups.shape}",
                                  self.name, "pass one B-rep face index per triangle")
             object.__setattr__(self, "face_groups", groups)
+        object.__setattr__(self, "hole_groups", tuple(int(g) for g in self.hole_groups) if self.face_groups is not None
+                           else ())
 
     @property
     def n_vertices(self) -> int:
@@ -56,7 +60,8 @@ class TriMesh:
         groups = self.face_groups if faces is None or (self.face_groups is not None and np.array_equal(faces, self.faces)) \
             else None
         return TriMesh(self.vertices if vertices is None else vertices,
-                       self.faces if faces is None else faces, self.name, notes, groups)
+                       self.faces if faces is None else faces, self.name, notes, groups,
+                       self.hole_groups if groups is not None else ())
 
 
 def face_to_missing_vertex(F: np.ndarray, vertex_count: int) -> int | None:

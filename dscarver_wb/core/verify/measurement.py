@@ -411,10 +411,13 @@ def check_carve(sheet: dict, programs: dict, part: TriMesh, machine: Machine = M
 
 def reachable_samples(sheet: dict, points: np.ndarray):
     """Per sample, whether it lies outside the sheet's regions no tool reaches (their triangles,
-    faces of a subdivision of the part, so a sample inside one lies on it); None without rest."""
-    regions = (sheet.get("rest") or {}).get("unreached_regions")
-    if regions is None:
+    faces of a subdivision of the part, so a sample inside one lies on it): the rest section's
+    (with the round holes left to drilling), else those the finishing ball does not reach; None
+    for a sheet without either."""
+    rest, finishing = (sheet.get("rest") or {}).get("unreached_regions"), sheet.get("unreached_regions")
+    if rest is None and finishing is None:
         return None
+    regions = list(finishing or []) if rest is None else list(rest) + [r for r in finishing or [] if r.get("drilled")]
     triangles = np.array([t for r in regions for t in r.get("triangles", [])], dtype=float).reshape(-1, 3, 3)
     if not len(triangles):
         return np.ones(len(points), bool)
