@@ -19,7 +19,10 @@ The paper's section 4, on the cells of an accessibility result:
    that patch's axis and setup suit it), patches are kept connected.
    On a part with planes (a CAD part, core.geometry.features), each plane the patches split
    that a setup cuts square (its normal free for most of its cells, within the setup's tilt)
-   then becomes a flat patch of its own along its normal, and the rest is tidied again.
+   then becomes a flat patch of its own along its normal, and the rest is tidied again. On a
+   part meshed from CAD, each B-rep face the patches split then goes whole into the patch
+   holding most of it, as far as that patch's axis is free for the rest of the face and the
+   patches do not become more.
 6. The cover with the fewest patches wins; ties go to the smaller area-weighted tool tilt (in 5
    degree steps: what a machinist feels), then to the shorter, flatter boundary (sum of length *
    (1 + |curvature| * spacing)). Alternative covers are tried with much overlap and from
@@ -44,6 +47,7 @@ from ..access.accessibility import ANGLE_EPS, Accessibility
 from ..choices import SOLVERS
 from ..errors import InputError
 from ..geometry.features import PlanarRegions, planar_regions
+from ..geometry.mesh import face_areas
 from ..timing import Stopwatch
 from . import heightfield
 from .graphcut import FORBIDDEN, alpha_expansion
@@ -295,6 +299,11 @@ def decompose(acc: Accessibility, settings: DecompositionSettings = Decompositio
         if regions.count:
             cell_patch, patch_setup, patch_axis = _flat_faces(acc, chosen, patch_setup, patch_axis, cell_patch,
                                                               regions, graph, settings)
+        if acc.mesh.face_groups is not None:
+            cell_patch, patch_setup, patch_axis = _whole_faces(acc, chosen, patch_setup, patch_axis, cell_patch,
+                                                               graph, settings)
+            if regions.count:
+                patch_axis = _square_plane_axes(acc, chosen, patch_setup, patch_axis, cell_patch, regions)
         score = graph.boundary_score(cell_patch)
         solutions.append({"orientations": [int(o) for o in chosen], "patches": len(patch_axis),
                           "boundary": score})
@@ -381,8 +390,15 @@ def _flat_faces(acc, chosen, patch_setup, patch_axis, cell_patch, regions: Plana
     normals = site_normals(cells)
     cell_patch, patch_setup, patch_axis = _tidy(cell_patch, patch_setup, patch_axis, acc.cell_directions, normals,
                                                 acc, chosen, graph, settings)
-    # Tidying re-chooses axes by the smoothed site normals, which lean at a plane's rim: a patch
-    # that is one plane keeps the plane's normal.
+    return cell_patch, patch_setup, _square_plane_axes(acc, chosen, patch_setup, patch_axis, cell_patch, regions)
+
+
+def _square_plane_axes(acc, chosen, patch_setup, patch_axis, cell_patch, regions: PlanarRegions) -> np.ndarray:
+    """Tidying re-chooses axes by the smoothed site normals, which lean at a plane's rim: a patch
+    that is one plane keeps the plane's normal."""
+    cell_region = _cell_regions(acc, regions)
+    tilt = np.cos(np.radians(acc.settings.tilt_limit)) + ANGLE_EPS
+    patch_axis = np.array(patch_axis, dtype=np.int64)
     for k in range(len(patch_axis)):
         members = np.flatnonzero(cell_patch == k)
         region = np.unique(cell_region[members])
@@ -393,6 +409,37 @@ def _flat_faces(acc, chosen, patch_setup, patch_axis, cell_patch, regions: Plana
                 and acc.cell_directions[members, axis].all() \
                 and acc.directions[axis] @ acc.orientations[chosen[patch_setup[k]]] > tilt:
             patch_axis[k] = axis
+    return patch_axis
+
+
+def _whole_faces(acc, chosen, patch_setup, patch_axis, cell_patch, graph, settings):
+    """Each B-rep face of a CAD part (TriMesh.face_groups) that the patches split goes whole into
+    the patch holding most of it, as far as that patch's axis is free for its other cells: a face
+    machined in one setup and one pattern, its edges the patch boundaries. A cell is the face's
+    that holds most of its area. A face whose move would leave more patches (a donor cut in two)
+    keeps its cells where they were."""
+    cells = acc.cells
+    area = face_areas(cells.mesh.vertices, cells.mesh.faces)
+    groups = acc.mesh.face_groups[cells.parent_face]
+    weight = sp.csr_matrix((area, (cells.face_cell, groups)), shape=(cells.count, int(groups.max()) + 1))
+    cell_group = np.asarray(weight.argmax(axis=1)).ravel()
+    free, normals = acc.cell_directions, site_normals(cells)
+    for g in np.unique(cell_group):
+        members = np.flatnonzero(cell_group == g)
+        holding = cell_patch[members]
+        if not (holding >= 0).any() or len(np.unique(holding)) == 1:
+            continue
+        shares = np.bincount(holding[holding >= 0], weights=cells.cell_area[members[holding >= 0]],
+                             minlength=len(patch_axis))
+        main = int(np.argmax(shares))
+        take = members[(holding != main) & free[members, patch_axis[main]]]
+        if not len(take):
+            continue
+        trial = cell_patch.copy()
+        trial[take] = main
+        tidied = _tidy(trial, patch_setup, patch_axis, free, normals, acc, chosen, graph, settings)
+        if len(tidied[1]) <= len(patch_axis):
+            cell_patch, patch_setup, patch_axis = tidied
     return cell_patch, patch_setup, patch_axis
 
 
