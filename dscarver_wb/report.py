@@ -229,6 +229,9 @@ def verification(model: str, summary: dict) -> str:
                  f"({summary['target_mm']:g} mm), {100 * rem['within_1.1_target']:.1f}% within 1.1 x, "
                  f"{100 * rem['above_0.1_mm']:.1f}% above 0.1 mm; max {rem['max_mm']:.3f} mm, "
                  f"p99 {rem['p99_mm']:.3f} mm; {rem['excess_volume_mm3'] / 1000:.2f} cm^3 of stock left above the part")
+    if "reachable_share" in rem:
+        lines.append(f"  of the area the tools reach ({100 * rem['reachable_share']:.1f}% of the part): "
+                     f"{100 * rem['within_1.1_target_reachable']:.1f}% within 1.1 x target")
     if rem["part_outside_stock"] > 0:
         lines.append(f"  {100 * rem['part_outside_stock']:.1f}% of the part lies outside the stock")
     lines.append(f"  gouge: max {gouge['max_mm']:.4f} mm (tolerance {gouge['tolerance_mm']:g} mm)"

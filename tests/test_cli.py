@@ -330,6 +330,9 @@ def test_verify_proves_the_carve_on_roughed_stock_and_refuses_it_on_a_whole_bloc
     # Where the stock was already at the part, verify and measure agree on the residual.
     measured = json.loads(run("measure", sheet_path, model, "--json").stdout)
     assert abs(summary["remaining"]["within_1.1_target"] - measured["within_1.1_target"]) < 0.01
+    # ... and on the area the tools reach (the tee's inside corners left out).
+    assert abs(summary["remaining"]["reachable_share"] - measured["reachable_share"]) < 0.01
+    assert abs(summary["remaining"]["within_1.1_target_reachable"] - measured["within_1.1_target_reachable"]) < 0.01
     assert summary["time_s"] == pytest.approx(measured["time_s"], rel=1e-9)
     for name in ("tee-remaining.png", "tee-stock.png"):
         assert (tmp_path / "png" / name).stat().st_size > 10_000

@@ -48,7 +48,7 @@ from ..finish.scallop import Residual, flat_gap
 from ..geometry.mesh import TriMesh, signed_volume, surface_area
 from ..program.machine import default_machine, parse_machine
 from .endmill import EndMill, line_in_cutter
-from .measurement import surface_samples
+from .measurement import reachable_samples, surface_samples
 from .planner import Machine, program_time
 from .stock import Stock, StockShape, cut, default_spacing, interference_depth, make_stock, material_along, snapshot
 
@@ -333,6 +333,17 @@ class Verification:
     memory_bytes: int
     final_stock: Stock = None   # the whole model after the last setup
     seconds: dict = field(default_factory=dict)
+    reachable: np.ndarray | None = None   # (samples,) outside the sheet's regions no tool reaches
+
+    def _reachable_stats(self) -> dict:
+        """What measure says too: the share of the part the tools reach (the sheet's regions no
+        tool reaches, and the holes left to drilling, left out) and how much of it is within."""
+        inside = self.reachable
+        if inside is None:
+            return {}
+        heights = self.remaining.heights[inside]
+        return {"reachable_share": float(inside.mean()) if len(inside) else 0.0,
+                "within_1.1_target_reachable": float(np.mean(heights <= 1.1 * self.target)) if len(heights) else 0.0}
 
     def gouges(self, limit: int = 10) -> list:
         """Places where material was removed inside the part beyond the tolerance: deepest
@@ -413,7 +424,7 @@ class Verification:
                               "within_1.1_target": stats.get("within_1.1_target", 0.0),
                               "above_0.1_mm": float(np.mean(heights > 0.1)),
                               "excess_volume_mm3": float(final - self.part_volume),
-                              "part_outside_stock": self.uncovered},
+                              "part_outside_stock": self.uncovered, **self._reachable_stats()},
                 "gouge": {"max_mm": float(max(0.0, -heights.min())) if len(heights) else 0.0,
                           "tolerance_mm": self.settings.gouge_tolerance, "places": gouges},
                 "stock_after": [{"setup": r.setup, "volume_mm3": s.volume_mm3} for r, s in zip(self.programs, self.stocks)],
@@ -548,7 +559,7 @@ def verify(sheet: dict, programs: dict, part: TriMesh, stock_shape: StockShape,
     seconds = {"stock": clock["stock"] - clock["start"], "blades": clock["blades"] - clock["stock"]}
     return Verification(stock_shape, spacing, sample_spacing, settings, target, initial,
                         signed_volume(part.vertices, part.faces), results, stocks, remaining, normals, place, line, uncovered,
-                        memory, stock, seconds)
+                        memory, stock, seconds, reachable_samples(sheet, remaining.points))
 
 
 def _blades(part: TriMesh, stock_shape: StockShape, fine: list, tools: dict, target: float,
