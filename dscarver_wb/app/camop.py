@@ -34,13 +34,13 @@ class CamOperation(PathOp.ObjectOp):
         """(rotation, origin): program coordinates (tool axis +Z) to the Job's coordinates."""
         raise NotImplementedError
 
-    def on_work_plane(self, obj) -> bool:
+    def on_work_plane(self, obj, rotation: np.ndarray, origin: np.ndarray) -> bool:
         """True when `obj` works on a work plane: FreeCAD positions the table and the path is in
-        the program frame, without rotary words. A plane that is not that frame is an error."""
+        the program frame (rotation, origin: program_placement), without rotary words. A plane
+        that is not that frame is an error."""
         frame = work_plane_frame(obj)
         if frame is None:
             return False
-        rotation, origin = self.program_placement(obj)
         if not (np.allclose(frame[0], rotation, atol=1e-6) and np.allclose(frame[1], origin, atol=1e-4)):
             axis = ", ".join(f"{v:.3f}" for v in rotation[:, 2])
             raise InputError(f"its work plane '{obj.Workplane.Label}' is not the frame of its tool axis ({axis})",

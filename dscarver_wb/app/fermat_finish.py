@@ -125,6 +125,11 @@ class FinishPlan:
     def to_program(self, points: np.ndarray) -> np.ndarray:
         return points @ self.M.T + self.b
 
+    def placement(self) -> tuple:
+        """(rotation, origin): program coordinates to the Job's (the fixture's)."""
+        rotation = self.rotation @ self.M.T
+        return rotation, self.translation - rotation @ self.b
+
 
 def make_plan(surface, part, axis, rotation, translation, a, c, kinematics, rotary, machine=None) -> FinishPlan:
     """The plan with its program frame computed once (core.setups.kinematics.program_frame) and
@@ -300,14 +305,12 @@ class ObjectFermatFinish(CamOperation):
                                  "analysis for this tool (link it as its ToolController)")
 
     def program_placement(self, obj) -> tuple:
-        plan = self.plan(obj)
-        rotation = plan.rotation @ plan.M.T
-        return rotation, plan.translation - rotation @ plan.b
+        return self.plan(obj).placement()
 
     def _emit(self, obj, result, plan: FinishPlan, clearance: float, safe: float):
         machine = plan.machine
         # On a work plane FreeCAD turns the table: the tips in the program frame, no rotary words.
-        in_plane = plan.rotary and self.on_work_plane(obj)
+        in_plane = plan.rotary and self.on_work_plane(obj, *plan.placement())
         rotary = plan.rotary and not in_plane
         runs = [plan.to_program(tips) for tips in result.runs("tips")]
         # Heights along the tool axis are program Z minus b_z (M's last row is the axis).

@@ -194,14 +194,12 @@ class ObjectRough(CamOperation):
         return ObjectFermatFinish.machine(self, obj)
 
     def program_placement(self, obj) -> tuple:
-        frame = self.frame(obj)[1]
-        rotation = frame.fixture @ frame.rotation.T
-        return rotation, frame.fixture_origin - rotation @ frame.translation
+        return self.frame(obj)[1].placement()
 
     def _emit(self, obj, path, frame):
         machine = self.machine(obj)
         # On a work plane FreeCAD turns the table: the tool in the program frame, no rotary words.
-        in_plane = machine.rotary and self.on_work_plane(obj)
+        in_plane = machine.rotary and self.on_work_plane(obj, *frame.placement())
         rotary = machine.rotary and not in_plane
         add = self.commandlist.append
         if obj.FirstInProgram:
@@ -260,6 +258,11 @@ class Frame:
     rotary: bool
     fixture: np.ndarray         # the setup's fixture (model -> table at A0 C0, origin at the pivot)
     fixture_origin: np.ndarray
+
+    def placement(self) -> tuple:
+        """(rotation, origin): program coordinates to the Job's (the fixture's)."""
+        rotation = self.fixture @ self.rotation.T
+        return rotation, self.fixture_origin - rotation @ self.translation
 
 
 def Create(name, obj=None, parentJob=None):

@@ -424,22 +424,40 @@ def _whole_faces(acc, chosen, patch_setup, patch_axis, cell_patch, graph, settin
     weight = sp.csr_matrix((area, (cells.face_cell, groups)), shape=(cells.count, int(groups.max()) + 1))
     cell_group = np.asarray(weight.argmax(axis=1)).ravel()
     free, normals = acc.cell_directions, site_normals(cells)
-    for g in np.unique(cell_group):
+
+    def move(g, cell_patch, patch_axis):
+        """(cells, patch): of split face g, the cells the patch holding most of it can take."""
         members = np.flatnonzero(cell_group == g)
         holding = cell_patch[members]
         if not (holding >= 0).any() or len(np.unique(holding)) == 1:
-            continue
+            return None
         shares = np.bincount(holding[holding >= 0], weights=cells.cell_area[members[holding >= 0]],
                              minlength=len(patch_axis))
         main = int(np.argmax(shares))
         take = members[(holding != main) & free[members, patch_axis[main]]]
-        if not len(take):
-            continue
+        return (take, main) if len(take) else None
+
+    def tidied(cell_patch, patch_setup, patch_axis, taken):
         trial = cell_patch.copy()
-        trial[take] = main
-        tidied = _tidy(trial, patch_setup, patch_axis, free, normals, acc, chosen, graph, settings)
-        if len(tidied[1]) <= len(patch_axis):
-            cell_patch, patch_setup, patch_axis = tidied
+        for take, main in taken:
+            trial[take] = main
+        return _tidy(trial, patch_setup, patch_axis, free, normals, acc, chosen, graph, settings)
+
+    # All split faces at once, one tidy; where that leaves more patches, face by face.
+    groups = np.unique(cell_group)
+    taken = [m for m in (move(g, cell_patch, patch_axis) for g in groups) if m is not None]
+    if not taken:
+        return cell_patch, patch_setup, patch_axis
+    together = tidied(cell_patch, patch_setup, patch_axis, taken)
+    if len(together[1]) <= len(patch_axis):
+        return together
+    for g in groups:
+        one = move(g, cell_patch, patch_axis)
+        if one is None:
+            continue
+        trial = tidied(cell_patch, patch_setup, patch_axis, [one])
+        if len(trial[1]) <= len(patch_axis):
+            cell_patch, patch_setup, patch_axis = trial
     return cell_patch, patch_setup, patch_axis
 
 
