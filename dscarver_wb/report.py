@@ -292,10 +292,11 @@ def comparison(tables: list[dict], machine) -> str:
 
 def unfinished_share(carved: dict) -> float:
     """Share of the part's area that got no path: what no orientation reaches and the specks no
-    patch took (not the round holes left to drilling, which are a drill's, not a ball's)."""
+    patch took (not the round holes left to drilling nor the strips along sharp inside edges,
+    which are a drill's and an end mill's: no ball end finishes them)."""
     area = carved.get("area_mm2") or 0.0
     missing = carved.get("inaccessible_area_mm2", 0.0) - carved.get("drilled_area_mm2", 0.0) \
-        + carved.get("unassigned_area_mm2", 0.0)
+        - carved.get("end_mill_area_mm2", 0.0) + carved.get("unassigned_area_mm2", 0.0)
     return missing / area if area > 0 else 0.0
 
 
@@ -307,14 +308,17 @@ def unfinished(carved: dict, threshold_percent: float) -> str:
     def share(value):
         return f"{value:.1f} mm^2 ({100 * value / area:.1f}%)" if area > 0 else f"{value:.1f} mm^2"
 
-    drilled = carved.get("drilled_area_mm2", 0.0)
-    unreached = carved['inaccessible_area_mm2'] - drilled
+    drilled, edges = carved.get("drilled_area_mm2", 0.0), carved.get("end_mill_area_mm2", 0.0)
+    unreached = carved['inaccessible_area_mm2'] - drilled - edges
     lines = [f"  no path: {share(unreached + carved.get('unassigned_area_mm2', 0.0))} "
              f"of {area:.1f} mm^2 (unreached {unreached:.1f}, "
              f"unfinished specks {carved.get('unassigned_area_mm2', 0.0):.1f}; limit {threshold_percent:g}%)"]
     if drilled > 0:
         lines.append(f"  left to drilling or boring: {share(drilled)} (round holes narrower than twice the ball: "
                      "inspect names them)")
+    if edges > 0:
+        lines.append(f"  left to an end mill: {share(edges)} (along sharp inside edges, into which no ball end "
+                     "reaches)")
     for region in carved.get("inaccessible_regions", [])[:5]:
         lines.append(f"    unreached {region['area']:7.1f} mm^2 at {vector(region['centre'], 1)}: {region['reason']}")
     lines.append(f"  above the target: unmachinable {share(carved['unmachinable_area_mm2'])} (the ball does not "

@@ -472,7 +472,7 @@ def step_carve(out):
     out["flat_patterns"] = [flat.itemText(k) for k in range(flat.count())]
     out["flat_default"] = flat.currentText()
     panel.set_values({"ScallopHeight": 0.1, "CellCount": 600, "DirectionCount": 300, "OrientationCount": 300,
-                      "Kinematics": "3-Axis", "RestTools": "2", "FlatPattern": "Zigzag"})
+                      "Kinematics": "3-Axis", "RestTools": "2", "FlatPattern": "Contour-parallel"})
     pump(0.1)
     started = time.time()
     out["ok_enabled"] = click_ok()

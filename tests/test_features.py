@@ -55,3 +55,17 @@ def test_no_cell_of_a_part_with_planes_straddles_a_flat_faces_outer_edge():
     assert straddling < 0.1 * cells.count
     assert np.all(np.bincount(cells.face_cell, minlength=cells.count) > 0)
     assert abs(cells.cell_area.sum() - face_areas(tee.vertices, tee.faces).sum()) < 1e-6
+
+
+def test_the_tees_sharp_inside_edges_are_where_its_stem_meets_its_cap_and_nothing_else():
+    from dscarver_wb.core.geometry.features import sharp_inside_edges
+
+    tee = subdivide(models.tee(), 1).mesh          # stem 10 wide from x = 10 to 20, cap from z = 10
+    edges = sharp_inside_edges(tee.vertices, tee.faces)
+    assert abs(np.linalg.norm(edges[:, 1] - edges[:, 0], axis=1).sum() - 2 * 20.0) < 1e-9
+    assert np.allclose(edges[:, :, 2], 10.0) and np.all(np.isin(np.round(edges[:, :, 0], 9), [10.0, 20.0]))
+    # The convex edges of the same part, and a box's, are none; a smooth blob has none.
+    blob = models.blob(3)
+    assert len(sharp_inside_edges(blob.vertices, blob.faces)) == 0
+    # With B-rep faces given, only edges between two of them count.
+    assert len(sharp_inside_edges(tee.vertices, tee.faces, np.zeros(len(tee.faces), np.int64))) == 0

@@ -198,7 +198,8 @@ class TestCadParts(unittest.TestCase):
         self.assertEqual(sheet["part_meshing"]["chord"], 0.15 / 4)
         with open(os.path.join(out, "pad-report.json")) as handle:
             report = json.load(handle)
-        self.assertEqual({p["pattern"] for p in report["patch_list"]}, {"fermat"})
+        # Flat patches get straight passes (if the pad has any), the rest the spiral.
+        self.assertEqual({p["pattern"] for p in report["patch_list"]} - {"zigzag"}, {"fermat"})
         measure = subprocess.run([DSCARVER_COMMAND, "measure", sheet_path, path], capture_output=True, text=True,
                                  cwd="/")
         self.assertEqual(measure.returncode, 0, measure.stdout[-2000:] + measure.stderr[-2000:])
@@ -270,8 +271,10 @@ class TestCadSetups(unittest.TestCase):
         self.assertLessEqual(len(decomposition.patches), 12)
 
 
-    def test_a_pockets_floor_and_the_blocks_top_are_each_one_flat_patch_cut_square(self):
+    def test_a_pockets_floor_and_the_blocks_top_are_each_one_flat_patch_and_its_floor_edge_an_end_mills(self):
+        from dscarver_wb.core.finish.finishing import flat_patch_direction, flat_patch_surface
         from dscarver_wb.core.geometry.features import planar_regions
+        from dscarver_wb.core.geometry.mesh import face_areas
         from dscarver_wb.core.setups.decomposition import decompose
 
         block = Part.makeBox(40, 30, 15)
@@ -298,6 +301,23 @@ class TestCadSetups(unittest.TestCase):
             np.testing.assert_allclose(patch.axis, [0, 0, 1], atol=1e-9)
             self.assertEqual((patch.a_deg, round(patch.c_deg, 6) % 360.0), (0.0, 0.0))
             self.assertGreater(cells.cell_area[patch.cells].sum(), 0.5 * regions.areas[region])
+            if height < 10:
+                # The floor the ball touches: the 20 x 14 floor less a ball radius along its walls,
+                # exactly (less 3 mm^2 in a cell a wall's patch holds), passes along its long side.
+                V, F = flat_patch_surface(decomposition, int(patches[0]))
+                self.assertAlmostEqual(face_areas(V, F).sum(), 16.0 * 10.0, delta=4.0)
+                np.testing.assert_allclose(V.min(axis=0)[:2], [12.0, 10.0], atol=0.01)
+                np.testing.assert_allclose(V.max(axis=0)[:2], [28.0, 20.0], atol=0.01)
+                direction = flat_patch_direction(decomposition, int(patches[0]))
+                self.assertGreater(abs(direction[0]), np.cos(np.radians(0.01)))
+        # What no ball reaches lies along the pocket's sharp floor edge (20 x 14, a ball radius
+        # each side of it: about 2 x 68 x 2 mm^2) and is an end mill's; the filleted top edges
+        # have no such strip.
+        edge_regions = [r for r in result.inaccessible_regions() if r["reason"].startswith("a sharp inside edge")]
+        self.assertEqual(sum(r["area"] for r in result.inaccessible_regions() if r not in edge_regions), 0.0)
+        self.assertTrue(150.0 < sum(r["area"] for r in edge_regions) < 450.0)
+        for region in edge_regions:
+            self.assertLess(region["centre"][2], 9.01 + 6.0)
 
 
 def mesh_from_shape_of(shape):

@@ -198,9 +198,9 @@ def test_carve_panel_builds_the_whole_chain(gui):
     # The machine is chosen in the panel: the generic one of the kinematics first, then the shipped ones.
     assert out["machines"][0].startswith("(generic") and "linuxcnc-xyzac-trt" in out["machines"]
     assert out["op_machines"] == ["generic 3-axis, pivot at the work origin"]
-    # Flat faces get the spiral unless the panel says otherwise (as carve --flat-pattern).
-    assert out["flat_patterns"] == ["Fermat spiral", "Zigzag", "Contour-parallel"] and out["flat_default"] == "Fermat spiral"
-    assert out["flat_pattern"] == "zigzag"
+    # Flat faces get straight passes unless the panel says otherwise (as carve --flat-pattern).
+    assert out["flat_patterns"] == ["Fermat spiral", "Zigzag", "Contour-parallel"] and out["flat_default"] == "Zigzag"
+    assert out["flat_pattern"] == "contour"
 
 
 def test_verify_on_a_job_reports_and_colours_the_part(gui):

@@ -248,3 +248,13 @@ def test_bad_machine_values_are_refused():
         planner.Machine(acceleration=0.0)
     with pytest.raises(InputError, match="unknown pattern"):
         FinishSettings(pattern="spiral")
+
+
+def test_zigzag_passes_run_exactly_along_a_turned_plates_long_side():
+    from dscarver_wb.core.finish.zigzag import raster_direction
+
+    angle = np.radians(17.3)            # between whole degrees
+    rectangle = plate([(0, 0), (30, 0), (30, 8), (0, 8)], spacing=1.0)
+    turn = np.array([[np.cos(angle), -np.sin(angle), 0], [np.sin(angle), np.cos(angle), 0], [0, 0, 1]])
+    d = raster_direction(rectangle.vertices @ turn.T, np.array([0.0, 0.0, 1.0]))
+    assert abs(abs(d @ turn[:, 0]) - 1.0) < 1e-12

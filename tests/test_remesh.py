@@ -44,3 +44,20 @@ def test_bad_targets(target):
 def test_absurd_refinement_is_refused():
     with pytest.raises(InputError, match="triangles"):
         refine(shared_mesh("bunny"), 0.001)
+
+
+def test_clipping_a_plate_at_a_level_keeps_exactly_the_part_above_it_as_one_clean_surface():
+    from dscarver_wb.core.geometry.mesh import face_areas, face_normals
+    from dscarver_wb.core.geometry.remesh import clip_to_level
+    from dscarver_wb.core.geometry.topology import edge_table
+    from dscarver_wb.core.samples import models
+
+    plate = models.plate([(0, 0), (10, 0), (10, 6), (0, 6)], spacing=0.7)
+    V, F = plate.vertices, plate.faces
+    for level in (3.3, 7.77, 4.0):          # 4.0 runs through outline vertices: no slivers there
+        clipped_V, clipped_F = clip_to_level(V, F, V[:, 0] - level)
+        areas = face_areas(clipped_V, clipped_F)
+        assert abs(areas.sum() - (10 - level) * 6) < 1e-9 and areas.min() > 1e-9
+        assert abs(clipped_V[:, 0].min() - level) < 1e-12
+        assert np.all(face_normals(clipped_V, clipped_F)[:, 2] > 0.999)        # orientation kept
+        assert len(edge_table(clipped_F).nonmanifold) == 0

@@ -393,6 +393,7 @@ def setup_sheet(carving: Carving, names: ResultNames, scale_to: float | None = N
     if carving.analysis is not None:
         sheet["unreached_regions"] = unreached_regions(carving)
         sheet["drilled_area_mm2"] = float(sum(r["area_mm2"] for r in sheet["unreached_regions"] if r["drilled"]))
+        sheet["end_mill_area_mm2"] = float(sum(r["area_mm2"] for r in sheet["unreached_regions"] if r["end_mill"]))
     return sheet
 
 
@@ -400,8 +401,9 @@ def unreached_regions(carving: Carving) -> list:
     """The regions the finishing ball reaches from no orientation (the accessibility's), in the
     rest section's form (area, centre, reason, face count, triangles of the cell mesh), so that
     `dscarver measure` can tell the share of the area the ball reaches that is within the target;
-    `drilled` marks a round hole left to drilling or boring (no tool of the carve's cuts it)."""
-    from ..core.access.accessibility import HOLE_REASON, REASONS
+    `drilled` marks a round hole left to drilling or boring (no tool of the carve's cuts it),
+    `end_mill` a sharp inside edge's strip, into which no ball end reaches."""
+    from ..core.access.accessibility import HOLE_REASON, REASONS, SHARP_EDGE_REASON
 
     acc = carving.analysis.Proxy.result(carving.analysis)
     cells = acc.cells
@@ -411,6 +413,7 @@ def unreached_regions(carving: Carving) -> list:
         triangles = cells.mesh.vertices[cells.mesh.faces[faces]]
         regions.append({"area_mm2": region["area"], "centre": region["centre"], "reason": region["reason"],
                         "unreachable": True, "drilled": region["reason"] == REASONS[HOLE_REASON],
+                        "end_mill": region["reason"] == REASONS[SHARP_EDGE_REASON],
                         "faces": int(len(faces)),
                         "triangles": np.round(triangles, 5).reshape(-1, 9).tolist()})
     return regions
@@ -551,6 +554,7 @@ def _write_staged(carving: Carving, stage: str, names: ResultNames, listener, sc
               "inaccessible_area_mm2": sheet["inaccessible_area_mm2"],
               "unassigned_area_mm2": sheet.get("unassigned_area_mm2", 0.0),
               "drilled_area_mm2": sheet.get("drilled_area_mm2", 0.0),
+              "end_mill_area_mm2": sheet.get("end_mill_area_mm2", 0.0),
               "area_mm2": unfinished_base_area(carving),
               "inaccessible_regions": inaccessible_regions(carving),
               "timings_s": {**carving.timings, "post_s": post_time},

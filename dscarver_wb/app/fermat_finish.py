@@ -20,7 +20,7 @@ import numpy as np
 
 from ..core.choices import KINEMATICS, PATTERNS, ZIGZAG_STEPOVERS
 from ..core.errors import DSCarverError, InputError
-from ..core.finish.finishing import FinishSettings, finish_surface, patch_surface
+from ..core.finish.finishing import FinishSettings, finish_surface, flat_patch_direction, patch_surface
 from ..core.geometry.mesh import TriMesh, surface_area
 from ..core.program.machine import MachineDefinition, default_machine, parse_machine
 from ..core.program.motion import APPROACH_MM, CUT, RAPID, finishing_moves, tracked
@@ -159,6 +159,11 @@ class ObjectFermatFinish(CamOperation):
         if not obj.ZigZagAutoAngle:
             angle = np.radians(obj.ZigZagAngle.Value)
             direction = tuple(M.T @ [np.cos(angle), np.sin(angle), 0.0])
+        elif PATTERNS.key(obj.Pattern) == "zigzag" and self.DSCARVER_KIND == "FermatFinish" and \
+                obj.Surface is None and obj.Setups is not None:
+            decomposition = obj.Setups.Proxy.result(obj.Setups)
+            if decomposition.patches[obj.Patch - 1].flat:      # along the face's straight edges
+                direction = tuple(flat_patch_direction(decomposition, obj.Patch - 1))
         return FinishSettings(scallop=obj.ScallopHeight.Value, pattern=PATTERNS.key(obj.Pattern),
                               heat_iterations=obj.HeatIterations, refine_iterations=obj.RefineIterations,
                               point_spacing=obj.PointSpacing.Value, raster_direction=direction,

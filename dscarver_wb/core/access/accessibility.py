@@ -25,7 +25,9 @@ The paper's section 4 ("Accessibility cones", "Point accessibility", "Cell acces
    directions times directions x orientations, one boolean matrix product.
 Cells on a CAD part's round holes narrower than twice the ball (TriMesh.hole_groups, from the
 B-rep) are left to drilling or boring: no direction is free for them, and they are reported so.
-Cells no orientation reaches are reported (area, place, reason), never dropped.
+Cells the ball does not fit on within a ball radius of a sharp inside edge between two B-rep
+faces (a pocket's floor meeting its wall) are reported as left to an end mill: no ball reaches
+into such an edge, whatever its size. Cells no orientation reaches are reported (area, place, reason), never dropped.
 """
 
 from __future__ import annotations
@@ -42,8 +44,8 @@ from scipy.sparse.csgraph import connected_components
 from ..errors import InputError, MeshError
 from ..timing import Stopwatch
 from ..geometry import validation
-from ..geometry.features import feature_directions
-from ..geometry.mesh import TriMesh, face_areas, face_normals, longest_side, vertex_normals
+from ..geometry.features import edge_distance, feature_directions, sharp_inside_edges
+from ..geometry.mesh import TriMesh, face_areas, face_centroids, face_normals, longest_side, vertex_normals
 from ..geometry.spatial import NearestPoints, RayScene
 from .cells import SurfaceCells, SurfaceSamples, voronoi_cells
 from .cutter import Body, Cutter
@@ -58,8 +60,10 @@ ANGLE_EPS = 1e-6
 PAIR_BATCH = 1 << 16
 
 REASONS = ("reachable", "ball does not fit", "cutter collides in every direction",
-           "no free direction within the tilt limit", "a round hole, left to drilling or boring")
+           "no free direction within the tilt limit", "a round hole, left to drilling or boring",
+           "a sharp inside edge, which no ball end reaches into: left to an end mill")
 HOLE_REASON = 4
+SHARP_EDGE_REASON = 5
 
 
 @dataclass(frozen=True)
@@ -186,6 +190,8 @@ class Accessibility:
         reason[blocked & ~self.ball_fits] = 1
         reason[blocked & self.ball_fits & ~self.cell_directions.any(axis=1)] = 2
         reason[blocked & self.ball_fits & self.cell_directions.any(axis=1)] = 3
+        reason[blocked & ~self.ball_fits & sharp_edge_cells(self.mesh, self.cells, self.cutter.ball_radius)] = \
+            SHARP_EDGE_REASON
         if self.drilled is not None:
             reason[self.drilled] = HOLE_REASON
         return reason
@@ -540,6 +546,20 @@ def analyse(mesh: TriMesh, cutter: Cutter, settings: AccessibilitySettings = Acc
     return Accessibility(mesh, cutter, settings, cells, directions, orientations, cell_directions,
                          cell_orientations, cell_fits, cell_residual, timings, counts,
                          drilled if drilled.any() else None)
+
+
+def sharp_edge_cells(mesh: TriMesh, cells: SurfaceCells, radius: float) -> np.ndarray:
+    """(N,) the cells with a triangle within the ball's `radius` of a sharp inside edge between
+    two B-rep faces of `mesh` (core.geometry.features.sharp_inside_edges): where a ball that does
+    not fit fails because of the edge, and a smaller ball would fail too. All False for a mesh
+    without B-rep faces (a scan's creases are the rest finishing's)."""
+    near = np.zeros(cells.count, dtype=bool)
+    if mesh.face_groups is None:
+        return near
+    edges = sharp_inside_edges(mesh.vertices, mesh.faces, mesh.face_groups)
+    on_edge = np.isfinite(edge_distance(face_centroids(cells.mesh.vertices, cells.mesh.faces), edges, 1.1 * radius))
+    near[cells.face_cell[on_edge]] = True
+    return near
 
 
 def hole_cells(mesh: TriMesh, cells: SurfaceCells) -> np.ndarray:

@@ -14,9 +14,10 @@ locations had to be lifted (material left).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from ..access.cells import random_surface_points
@@ -25,10 +26,11 @@ from ..choices import PATTERNS, ZIGZAG_STEPOVERS
 from ..errors import InputError
 from ..timing import Stopwatch
 from ..geometry.curvature import principal_curvatures
+from ..geometry.features import edge_distance, planar_regions, sharp_inside_edges
 from ..geometry.mesh import TriMesh, barycentric_points, edge_lengths, face_areas
-from ..geometry.remesh import midpoint_split
+from ..geometry.remesh import clip_to_level, midpoint_split
 from ..geometry.spatial import NearestPoints, RayScene
-from ..geometry.topology import edge_table
+from ..geometry.topology import edge_table, face_adjacency
 from . import contourparallel, fermat, heat, isolines, links, pathrefine, zigzag
 from .cutterlocation import CutterLocations, locate, lowest_lift
 from .scallop import check_scallop, flat_gap
@@ -44,7 +46,9 @@ class FinishSettings:
     with the authors' choices)."""
     scallop: float = 0.02           # mm, the residual height aimed at
     pattern: str = "fermat"
-    flat_pattern: str = "fermat"    # a patch that is one flat face square to its axis (a carve's choice)
+    flat_pattern: str = "zigzag"    # a patch that is one flat face square to its axis (a carve's
+                                    # choice): on the bracket 98.0% of the reach within 1.1 x target
+                                    # (Fermat 97.8%, contour 97.7%), passes along the face's edges
     heat_iterations: int = 3        # rounds of the nonhomogeneous heat method (the paper: 2 to 4)
     refine_iterations: int = 20     # path refinement iterations (the paper: 40)
     refine_weights: tuple = (0.1, 0.7, 0.2)   # smoothing, attraction, repulsion (the paper: 0.6,
@@ -328,10 +332,58 @@ def _fermat_run(V, F, field_, loops, offset, step, count, project, vertex_tree, 
 
 
 def patch_surface(decomposition, patch: int) -> TriMesh:
-    """The patch's faces of the cell mesh as a mesh of its own."""
+    """The patch's faces of the cell mesh as a mesh of its own; a flat patch's are all of its
+    plane the ball touches (flat_patch_surface)."""
     cells = decomposition.accessibility.cells
-    V, F = submesh(cells.mesh.vertices, cells.mesh.faces, decomposition.patch_faces(patch))
+    if decomposition.patches[patch].flat:
+        V, F = flat_patch_surface(decomposition, patch)
+    else:
+        V, F = submesh(cells.mesh.vertices, cells.mesh.faces, decomposition.patch_faces(patch))
     return TriMesh(V, F, f"{cells.mesh.name} patch {patch + 1}")
+
+
+def _patch_plane(decomposition, patch: int):
+    """(planar regions of the part, the region the flat patch lies in, its faces' regions)."""
+    acc = decomposition.accessibility
+    regions = planar_regions(acc.mesh.vertices, acc.mesh.faces)
+    face_region = regions.face_region[acc.cells.parent_face]
+    own = face_region[decomposition.patch_faces(patch)]
+    return regions, int(np.bincount(own[own >= 0]).argmax()), face_region
+
+
+def flat_patch_surface(decomposition, patch: int) -> tuple[np.ndarray, np.ndarray]:
+    """(V, F) a flat patch finishes: its plane's faces of the cell mesh in its own cells and in
+    the cells no patch holds next to them (a pocket floor's cells along its walls, which the
+    ball reaches only in part), cut a ball radius from each sharp inside edge of the plane (the
+    ball cannot touch the plane closer to a wall). Its outline is then the plane's exact reach,
+    a pocket floor's inset rectangle, not a cell-wide notch at every cell the wall blocks."""
+    acc = decomposition.accessibility
+    cells = acc.cells
+    regions, region, face_region = _patch_plane(decomposition, patch)
+    holder = decomposition.cell_patch[cells.face_cell]
+    candidate = (face_region == region) & ((holder == patch) | (holder < 0))
+    if acc.drilled is not None:
+        candidate &= ~acc.drilled[cells.face_cell]
+    faces = np.flatnonzero(candidate)
+    # Only what joins the patch's own faces: no island of the plane across a wall.
+    _, piece = connected_components(face_adjacency(cells.mesh.faces[faces]), directed=False)
+    faces = faces[np.isin(piece, np.unique(piece[holder[faces] == patch]))]
+    V, F = submesh(cells.mesh.vertices, cells.mesh.faces, faces)
+    radius = acc.cutter.ball_radius
+    walls = sharp_inside_edges(acc.mesh.vertices, acc.mesh.faces, acc.mesh.face_groups,
+                               bounding=regions.face_region == region)
+    distance = np.minimum(edge_distance(V, walls, 2.0 * radius), 2.0 * radius)
+    return clip_to_level(V, F, distance - radius)
+
+
+def flat_patch_direction(decomposition, patch: int) -> np.ndarray:
+    """The zigzag's pass direction for a flat patch: across the narrowest width of its whole
+    plane (the B-rep face, exact), so the passes run along its straight edges, not along the
+    ragged reach of the ball."""
+    acc = decomposition.accessibility
+    regions, region, _ = _patch_plane(decomposition, patch)
+    plane = acc.mesh.faces[regions.face_region == region]
+    return zigzag.raster_direction(acc.mesh.vertices[np.unique(plane)], decomposition.patches[patch].axis)
 
 
 def finish_patch(decomposition, patch: int, settings: FinishSettings = FinishSettings(),
@@ -342,5 +394,7 @@ def finish_patch(decomposition, patch: int, settings: FinishSettings = FinishSet
         raise InputError(f"there is no patch {patch + 1}", None,
                          f"choose a patch from 1 to {len(decomposition.patches)}")
     acc = decomposition.accessibility
+    if settings.pattern == "zigzag" and settings.raster_direction is None and decomposition.patches[patch].flat:
+        settings = replace(settings, raster_direction=tuple(flat_patch_direction(decomposition, patch)))
     return finish_surface(patch_surface(decomposition, patch), decomposition.patches[patch].axis,
                           cutter or acc.cutter, settings, part=acc.mesh, progress=progress)

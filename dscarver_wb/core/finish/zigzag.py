@@ -55,18 +55,23 @@ class Raster:
 
 
 def raster_direction(V: np.ndarray, axis: np.ndarray) -> np.ndarray:
-    """The direction along the passes: across the patch's narrowest width seen along the axis
-    (rotating calipers over 1 degree steps), so that the passes are long and few."""
+    """The direction along the passes: across the patch's narrowest width seen along the axis,
+    so that the passes are long and few. The narrowest width of the convex hull has one of its
+    edges flush (rotating calipers): those edge directions are tried, and whole degrees besides
+    (for a degenerate hull); the first of equal widths wins."""
     e1, e2 = perpendicular_frames(axis[None, :])
     e1, e2 = e1[0], e2[0]
     flat = np.column_stack([V @ e1, V @ e2])
+    angles = np.radians(np.arange(180.0))
     if len(flat) >= 3:
         with contextlib.suppress(Exception):       # degenerate (collinear) projections keep all
-            flat = flat[ConvexHull(flat).vertices]
-    angles = np.radians(np.arange(180.0))
+            hull = flat[ConvexHull(flat).vertices]
+            side = np.roll(hull, -1, axis=0) - hull
+            angles = np.r_[np.arctan2(side[:, 1], side[:, 0]) % np.pi, angles]
+            flat = hull
     across = np.column_stack([-np.sin(angles), np.cos(angles)])      # m for d at each angle
     widths = np.ptp(flat @ across.T, axis=0)
-    best = angles[int(np.argmin(widths))]
+    best = angles[int(np.argmin(np.round(widths, 9)))]
     d = np.cos(best) * e1 + np.sin(best) * e2
     return d / np.linalg.norm(d)
 

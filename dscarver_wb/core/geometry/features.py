@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
+from scipy.spatial import cKDTree
 
 from . import topology
 from .mesh import face_areas, face_centroids, face_normals
@@ -89,3 +90,49 @@ def feature_directions(V: np.ndarray, F: np.ndarray) -> np.ndarray:
         if all(float(d @ k) < np.cos(np.radians(PLANE_ANGLE_DEG)) for k in kept):
             kept.append(d)
     return np.array(kept)
+
+
+SHARP_EDGE_DEG = 40.0           # an inside edge whose faces turn by more than this is sharp
+
+
+def sharp_inside_edges(V: np.ndarray, F: np.ndarray, face_groups: np.ndarray | None = None,
+                       min_angle_deg: float = SHARP_EDGE_DEG, bounding: np.ndarray | None = None) -> np.ndarray:
+    """(k, 2, 3) the sharp inside (concave) edges of (V, F): manifold edges whose two faces'
+    normals differ by more than `min_angle_deg` and fold towards each other (the far corner of
+    one face lies above the other's plane). With `face_groups` (the B-rep face of every
+    triangle) only edges between two faces count: a pocket's floor meeting its wall, not a
+    tessellation's crease; with `bounding` (a face mask) only edges of those faces. No ball end
+    reaches into such an edge, whatever its size."""
+    if not len(F):
+        return np.zeros((0, 2, 3))
+    table = topology.edge_table(F)
+    side_edge = table.face_edges.ravel()
+    order = np.argsort(side_edge, kind="stable")
+    pair = np.flatnonzero((side_edge[order[:-1]] == side_edge[order[1:]]) & (table.face_count[side_edge[order[:-1]]] == 2))
+    first, second = order[pair], order[pair + 1]        # the two sides of each manifold edge
+    a, b = first // 3, second // 3
+    normals = face_normals(V, F)
+    turned = np.einsum("ij,ij->i", normals[a], normals[b]) < np.cos(np.radians(min_angle_deg))
+    if face_groups is not None:
+        turned &= face_groups[a] != face_groups[b]
+    if bounding is not None:
+        turned &= bounding[a] | bounding[b]
+    first, second, a, b = first[turned], second[turned], a[turned], b[turned]
+    start, end = F[a, first % 3], F[a, (first % 3 + 1) % 3]
+    far = F[b, (second % 3 + 2) % 3]
+    inside = np.einsum("ij,ij->i", normals[a], V[far] - V[start]) > 0
+    return np.stack([V[start[inside]], V[end[inside]]], axis=1)
+
+
+def edge_distance(points: np.ndarray, edges: np.ndarray, radius: float) -> np.ndarray:
+    """(n,) distance from each point to the nearest of the segments `edges` (k, 2, 3), inf
+    beyond `radius`: the segments taken as points radius / 20 apart (at a radius away, off by
+    radius / 3200)."""
+    if not len(edges) or not len(points):
+        return np.full(len(points), np.inf)
+    step = radius / 20.0
+    counts = np.maximum(np.ceil(np.linalg.norm(edges[:, 1] - edges[:, 0], axis=1) / step).astype(int), 1)
+    t = np.concatenate([np.arange(c + 1) / c for c in counts])
+    start = np.repeat(edges[:, 0], counts + 1, axis=0)
+    samples = start + t[:, None] * (np.repeat(edges[:, 1], counts + 1, axis=0) - start)
+    return cKDTree(samples).query(points, distance_upper_bound=radius)[0]

@@ -16,7 +16,8 @@ from ..errors import InputError
 from . import cgal_bridge
 from .mesh import TriMesh, edge_lengths, surface_area
 
-MAX_FACES = 20_000_000  # beyond this a 24 GiB machine runs out of memory in later stages
+MAX_FACES = 20_000_000
+SNAP = 1e-6             # a level crossing this close to an edge's end (as a share of it) is the end  # beyond this a 24 GiB machine runs out of memory in later stages
 
 
 @dataclass(frozen=True)
@@ -147,3 +148,38 @@ def isotropic_remesh(mesh: TriMesh, target_edge: float, iterations: int = 5) -> 
     pmp.isotropic_remeshing(list(polyhedron.facets()), float(target_edge), polyhedron, int(iterations))
     V, F = cgal_bridge.polyhedron_arrays(polyhedron)
     return mesh.with_arrays(V, F, f"isotropic remesh to {target_edge:g} mm edges ({iterations} iterations)")
+
+
+def clip_to_level(V: np.ndarray, F: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The part of (V, F) where the per-vertex `values`, linear on each face, are >= 0: faces
+    wholly there kept, faces wholly below dropped, faces the zero level crosses cut along it
+    (a triangle or a quad in two), neighbours sharing each crossing point. Vertices unused by the
+    result are dropped."""
+    values = np.asarray(values, dtype=np.float64)
+    above = values >= 0
+    count = above[F].sum(axis=1)
+    kept = [F[count == 3]]
+    cut = F[(count == 1) | (count == 2)]
+    if len(cut):
+        # Rotate each cut face so that its lone vertex (the one on its own side) comes first.
+        side = above[cut]
+        lone = np.where(side.sum(axis=1) == 1, np.argmax(side, axis=1), np.argmin(side, axis=1))
+        cut = np.take_along_axis(cut, (lone[:, None] + np.arange(3)) % 3, axis=1)
+        a, b, c = cut.T
+        ends = np.sort(np.concatenate([np.stack([a, b], 1), np.stack([a, c], 1)]), axis=1)
+        unique, inverse = np.unique(ends, axis=0, return_inverse=True)
+        p, q = unique.T
+        t = values[p] / (values[p] - values[q])
+        # A crossing at an end is that vertex (no sliver of zero area).
+        point = np.where(t < SNAP, p, np.where(t > 1 - SNAP, q, len(V) + np.arange(len(unique))))
+        V = np.vstack([V, V[p] + t[:, None] * (V[q] - V[p])])
+        ab, ac = point[inverse.reshape(2, -1)]
+        single = above[a]
+        kept.append(np.stack([a, ab, ac], 1)[single])                        # the lone vertex's tip
+        quad = ~single                                                        # b, c and the two crossings
+        kept.append(np.stack([ab, b, c], 1)[quad])
+        kept.append(np.stack([ab, c, ac], 1)[quad])
+    F = np.concatenate(kept)
+    F = F[(F[:, 0] != F[:, 1]) & (F[:, 1] != F[:, 2]) & (F[:, 2] != F[:, 0])]
+    used, renumber = np.unique(F, return_inverse=True)
+    return V[used], renumber.reshape(-1, 3)
