@@ -4,6 +4,7 @@ branches, and no location or move gouging the part."""
 
 import numpy as np
 import pytest
+from scipy.spatial import cKDTree
 
 from dscarver_wb.core.access.accessibility import AccessibilitySettings, analyse
 from dscarver_wb.core.access.cells import random_surface_points
@@ -85,10 +86,24 @@ def test_flat_spacing_is_the_flat_gap_and_the_scallop_meets_the_target(flat):
     assert whole["within_1.1_target"] >= 0.95, whole
 
 
-def test_flat_path_is_one_continuous_run_on_the_surface(flat):
+def test_flat_path_is_one_continuous_run_on_the_surface_and_its_program_points_hold_the_chord(flat):
+    from dscarver_wb.core.finish.chords import chord_offsets
+
     surface, result = flat
-    steps = np.linalg.norm(np.diff(result.contacts, axis=0), axis=1)
-    assert steps.max() <= 2.5 * FinishSettings().point_spacing
+    every = finish_surface(surface, [0, 0, 1], BALL, FinishSettings(scallop=SCALLOP, chord_share=0.0))
+    steps = np.linalg.norm(np.diff(every.contacts, axis=0), axis=1)
+    assert every.cutting_runs == 1 and steps.max() <= 2.5 * FinishSettings().point_spacing
+    # The program keeps a share of the points, and every point of the whole path lies within the
+    # chord tolerances of the moves between the kept ones: 5% of the scallop along the plane's
+    # normal, 25% across.
+    kept = result.locations.tips
+    assert len(kept) < 0.6 * len(every.locations.tips)
+    dense = every.locations.tips
+    distance, index = cKDTree(dense).query(kept)
+    assert distance.max() == 0.0 and np.all(np.diff(index) > 0)      # the same path, thinned
+    offsets = np.vstack([chord_offsets(dense[a + 1:b], dense[a], dense[b]) for a, b in zip(index[:-1], index[1:])])
+    assert np.abs(offsets[:, 2]).max() <= 0.05 * SCALLOP + 1e-12
+    assert np.linalg.norm(offsets[:, :2], axis=1).max() <= 0.25 * SCALLOP + 1e-12
     assert np.abs(result.contacts[:, 2]).max() < 1e-9
     tips = result.locations.tips
     assert np.allclose(tips[:, 2], 0.0, atol=1e-3)          # the ball rests on the plane
@@ -116,7 +131,8 @@ def test_spacing_adapts_to_curvature_as_the_formula_says(concave):
 
 def test_a_patch_with_a_hole_is_one_continuous_run():
     surface = plate(SQUARE, [circle(8, 10, 3.0)], spacing=0.6)
-    result = finish_surface(surface, [0, 0, 1], BALL, FinishSettings(scallop=SCALLOP))
+    # Every point (no chord thinning): a step longer than the spacing would be a jump.
+    result = finish_surface(surface, [0, 0, 1], BALL, FinishSettings(scallop=SCALLOP, chord_share=0.0))
     assert result.cutting_runs == 1
     steps = np.linalg.norm(np.diff(result.contacts, axis=0), axis=1)
     assert steps.max() <= 2.5 * FinishSettings().point_spacing
@@ -130,7 +146,7 @@ def test_a_branching_patch_is_one_continuous_run():
     # A U: the isolines split into two legs, each its own spiral, spliced into one path.
     u = [(0, 0), (20, 0), (20, 20), (14, 20), (14, 6), (6, 6), (6, 20), (0, 20)]
     surface = plate(u, spacing=0.6)
-    result = finish_surface(surface, [0, 0, 1], BALL, FinishSettings(scallop=SCALLOP))
+    result = finish_surface(surface, [0, 0, 1], BALL, FinishSettings(scallop=SCALLOP, chord_share=0.0))
     assert result.branches >= 1 and result.chains >= 3
     assert result.cutting_runs == 1
     steps = np.linalg.norm(np.diff(result.contacts, axis=0), axis=1)

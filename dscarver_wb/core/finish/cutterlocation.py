@@ -49,6 +49,11 @@ class CutterLocations:
     def count(self) -> int:
         return len(self.centres)
 
+    def subset(self, keep: np.ndarray) -> "CutterLocations":
+        """The locations where `keep` (bool per location) holds, runs and bounds as they were."""
+        return CutterLocations(self.centres[keep], self.tips[keep], self.lift[keep], self.inserted[keep],
+                               self.collision_lifts, self.min_clearance, self.runs[keep])
+
     def run_slices(self) -> list[slice]:
         """Index ranges of the cutting runs, in order."""
         starts = np.flatnonzero(np.diff(self.runs)) + 1
@@ -190,6 +195,31 @@ def locate(contacts: np.ndarray, normals: np.ndarray, axis, cutter: Cutter, surf
     samples = np.vstack([centres, _move_samples(centres, np.flatnonzero(runs[:-1] == runs[1:]))[2]])
     margin = float((surface.nearest(samples)[0] - R).min()) if len(samples) else 0.0
     return CutterLocations(centres, centres - R * axis, lift, inserted, lifted, margin, runs)
+
+
+def keep_clear(locations: CutterLocations, keep: np.ndarray, surface: NearestPoints, radius: float):
+    """(keep, clearance) for thinning a path to the locations where `keep` holds: a kept move
+    that would cut in by more than half MOVE_TOLERANCE (half what a move of the full path may:
+    thinning must not deepen the path's gouge) gets back the dropped location in its middle,
+    round after round, down to the full path's checked moves; and the smallest clearance of the
+    kept moves."""
+    keep = keep.copy()
+    centres, runs = locations.centres, locations.runs
+    index = np.flatnonzero(keep)
+    pieces = (runs[index[:-1]] == runs[index[1:]]) & (np.diff(index) > 1)
+    a, b = index[:-1][pieces], index[1:][pieces]
+    while len(a):
+        owner, _, samples = segment_samples(centres[a], centres[b], MOVE_SAMPLE, centred=True)
+        bad = np.unique(owner[radius - surface.nearest(samples)[0] > 0.5 * MOVE_TOLERANCE])
+        middle = (a[bad] + b[bad]) // 2
+        keep[middle] = True
+        a, b = np.r_[a[bad], middle], np.r_[middle, b[bad]]
+        pieces = b - a > 1
+        a, b = a[pieces], b[pieces]
+    kept = centres[keep]
+    inside = np.flatnonzero(runs[keep][:-1] == runs[keep][1:])
+    samples = np.vstack([kept, segment_samples(kept[inside], kept[inside + 1], MOVE_SAMPLE, centred=True)[2]])
+    return keep, float((surface.nearest(samples)[0] - radius).min()) if len(samples) else 0.0
 
 
 def _next_to(points: np.ndarray, runs: np.ndarray) -> np.ndarray:

@@ -31,8 +31,8 @@ from ..geometry.mesh import TriMesh, barycentric_points, edge_lengths, face_area
 from ..geometry.remesh import clip_to_level, midpoint_split
 from ..geometry.spatial import NearestPoints, RayScene
 from ..geometry.topology import edge_table, face_adjacency
-from . import contourparallel, fermat, heat, isolines, links, pathrefine, zigzag
-from .cutterlocation import CutterLocations, locate, lowest_lift
+from . import chords, contourparallel, fermat, heat, isolines, links, pathrefine, zigzag
+from .cutterlocation import CutterLocations, keep_clear, locate, lowest_lift
 from .scallop import check_scallop, flat_gap
 
 RETRACT_MARGIN = 1.0    # mm beside the cutter's widest body a retraction's traverse must clear
@@ -58,6 +58,10 @@ class FinishSettings:
     edge_ratio: float = 0.4         # refined edges (3 in 4) at most this times the flat gap
     margin: float = 0.95            # gaps are shrunk by this (the authors' choice)
     point_spacing: float = 0.1      # mm between path points
+    chord_share: float = 0.05       # points dropped within this share of the scallop (along the
+                                    # surface normal) of the moves between the kept ones
+                                    # (core.finish.chords); 0 keeps them all
+    chord_side_share: float = 0.25  # ... and within this share of it across the pass
     raster_direction: tuple | None = None   # zigzag passes along this direction (part frame,
                                     # projected across the tool axis); None: across the narrowest width
     zigzag_stepover: str = "scallop"  # scallop: plane steps that hold the target on the whole patch;
@@ -77,6 +81,9 @@ class FinishSettings:
             raise InputError("iteration counts cannot be negative", None, "the paper uses 3 and 40")
         if not self.point_spacing > 0:
             raise InputError("the point spacing must be positive", None, "give e.g. 0.1 mm")
+        if not (0 <= self.chord_share < 0.5 and 0 <= self.chord_side_share < 1):
+            raise InputError("the chord shares must lie in [0, 0.5) and [0, 1)", None,
+                             "keep 0.05 and 0.25 (of the scallop)")
 
 
 @dataclass
@@ -110,6 +117,15 @@ class FinishingPath:
                                     # axis over its entry where the ball is RAPID_CLEARANCE from the
                                     # part (the rapid descent ends no lower), mm
     timings: dict = field(default_factory=dict)
+
+    def keeping(self, keep: np.ndarray, clearance: float | None = None) -> "FinishingPath":
+        """The path with only the locations where `keep` (bool per location) holds, their contact
+        points and normals with them (and the kept moves' `clearance`, when it changed)."""
+        contacts = keep[~self.locations.inserted]
+        locations = self.locations.subset(keep)
+        if clearance is not None:
+            locations = replace(locations, min_clearance=clearance)
+        return replace(self, contacts=self.contacts[contacts], normals=self.normals[contacts], locations=locations)
 
     def runs(self, which: str = "tips") -> list[np.ndarray]:
         """The cutting runs as polylines of tips (or "centres")."""
@@ -278,6 +294,13 @@ def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSetti
     seg_len = np.concatenate([seg, [0.0]])
     lifted_length = float(seg_len[lifted].sum())
     unfit_faces = fits[F].mean(axis=1) < 0.5
+    # The program's points: those the path needs within the chord tolerance (the lifted area
+    # above is measured on all of them).
+    normals_all = np.zeros_like(locations.tips)
+    normals_all[~locations.inserted] = contact_normals      # inserted locations are kept anyway
+    keep = chords.kept_locations(locations.tips, normals_all, locations.runs, locations.inserted,
+                                 settings.chord_share * settings.scallop, settings.chord_side_share * settings.scallop)
+    keep, clearance = keep_clear(locations, keep, near, R)
     timings["total"] = clock.total
     return FinishingPath(axis, contacts, contact_normals, locations, surface.with_arrays(V, F),
                          settings.margin * flat,
@@ -287,7 +310,7 @@ def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSetti
                          float(max(0.0, left.max())) if len(left) else 0.0,
                          stats["loops"], stats["chains"], stats["branches"], stats["refine_iterations"],
                          stats["widest"], stats["narrowest"], settings.pattern, settings.scallop, stats["passes"],
-                         stats["links"], link_heights, entry_heights, timings)
+                         stats["links"], link_heights, entry_heights, timings).keeping(keep, clearance)
 
 
 def _entry_heights(near: NearestPoints, locations: CutterLocations, ends, axis, radius) -> list:

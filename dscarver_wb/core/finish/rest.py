@@ -355,11 +355,8 @@ def _open_ends(path, near: NearestPoints, radius: float, corridor: float):
     if keep.all():
         trimmed = path
     else:
-        contacts_kept = keep[~L.inserted]
-        locations = CutterLocations(L.centres[keep], L.tips[keep], L.lift[keep], L.inserted[keep],
-                                    L.collision_lifts, L.min_clearance, L.runs[keep])
-        trimmed = replace(path, contacts=path.contacts[contacts_kept], normals=path.normals[contacts_kept],
-                          locations=locations)
+        trimmed = path.keeping(keep)
+        locations = trimmed.locations
         ends = locations.run_slices()
         trimmed.link_heights = [traverse_height(V, axis, locations.tips[a.stop - 1], locations.tips[b.start], corridor)
                                 for a, b in zip(ends[:-1], ends[1:])]
