@@ -1,6 +1,7 @@
 """Fermat finish: one finishing operation per patch of the selected Setups object, each in the
-CAM Job of its setup (made once per setup, reused afterwards); or one operation on a selected
-surface (a mesh, a Part shape, or some of its faces) in the active Job, whose task panel opens as
+CAM Job of its setup (made once per setup, reused afterwards), followed, when the Setups object
+names RestTools, by the rest finishing with those smaller balls (each its own tool controller and
+number, as `dscarver carve --rest-tools` makes them); or one operation on a selected surface (a mesh, a Part shape, or some of its faces) in the active Job, whose task panel opens as
 FreeCAD's own operations' do."""
 
 import FreeCAD
@@ -8,6 +9,8 @@ import FreeCADGui
 
 from dscarver_wb.environment import resource
 from dscarver_wb.gui import QT_TRANSLATE_NOOP
+
+from dscarver_wb.core.errors import DSCarverError
 
 from .selection import selected_setups, selected_surface
 
@@ -36,26 +39,39 @@ class FermatFinish:
 
         setups, _ = selected_setups()
         if setups is not None:
-            ops = finish_setups(setups)
-            for message in guiprogress.recompute(setups.Document, ops):
+            try:
+                cutters = setups.Proxy.rest_cutters(setups)
+            except DSCarverError as exc:
+                FreeCAD.Console.PrintError(f"DSCarver: {setups.Label}: {exc}\n")
+                return
+            ops, built, controllers = finish_setups(setups, cutters)
+            messages = guiprogress.recompute(setups.Document, ops)
+            for message in messages:
                 FreeCAD.Console.PrintError(message + "\n")
+            if cutters and not messages:
+                rest_setups(setups, built, cutters, controllers)
             return
         surface, faces, job = selected_surface()
         finish_surface(surface, faces, job)
 
 
-def finish_setups(setups) -> list:
+def finish_setups(setups, cutters=()):
+    """The finishing operations of every patch the Jobs do not finish yet, each Job given a
+    tool controller per rest cutter (`cutters`) as well: (new ops, [(JobPlan, job, new ops)],
+    app.rest.RestControllers)."""
     from dscarver_wb.app import cam
     from dscarver_wb.app.carve import CarveOptions, controller_factory
+    from dscarver_wb.app.rest import RestControllers
 
     document = setups.Document
     cutter = setups.Proxy.result(setups).accessibility.cutter
     options = CarveOptions(cutter_diameter=cutter.diameter, flute_length=cutter.flute_length,
                            shank_diameter=cutter.shank_diameter)
+    controllers = RestControllers(document, list(cutters), options)
     document.openTransaction("Fermat finish")
     try:
         built = cam.carve_jobs(document, setups, controller_factory(document, options), "xyzac-trt",
-                               flat_pattern=options.flat_pattern)
+                               more_controllers=controllers if cutters else None, flat_pattern=options.flat_pattern)
     except Exception:
         document.abortTransaction()
         raise
@@ -64,7 +80,49 @@ def finish_setups(setups) -> list:
     for plan, job, job_ops in built:
         FreeCAD.Console.PrintMessage(f"DSCarver: {job.Label}: " + (", ".join(op.Label for op in job_ops)
                                      if job_ops else "every patch already has its operation") + "\n")
-    return ops
+    return ops, built, controllers
+
+
+def rest_setups(setups, built, cutters, controllers):
+    """Rest operations after the finishing of every Job of `built` that has none yet (the same
+    planning as `dscarver carve --rest-tools`), their areas in the report view."""
+    from dscarver_wb.app.feature import kind
+    from dscarver_wb.app.rest import add_rest_operations
+    from dscarver_wb.gui import progress as guiprogress
+
+    def ours(op):
+        return op.Setups is not None and op.Setups.Name == setups.Name
+
+    document = setups.Document
+    jobs = [(plan, job, [op for op in job.Operations.Group if kind(op) == "FermatFinish" and ours(op)
+                         and op.Surface is None])
+            for plan, job, _ in built if not any(kind(op) == "RestFinish" and ours(op) for op in job.Operations.Group)]
+    if not jobs:
+        FreeCAD.Console.PrintMessage(f"DSCarver: {setups.Label}: the Jobs already have their rest operations\n")
+        return []
+
+    def recompute(document, objects, listener=None):
+        messages = guiprogress.recompute(document, objects)
+        if messages:
+            raise DSCarverError(messages[0])
+
+    first = jobs[0][2][0]
+    document.openTransaction("Rest finish")
+    try:
+        outcome = add_rest_operations(document, setups, jobs, cutters, controllers, recompute,
+                                      ScallopHeight=first.ScallopHeight.Value, Kinematics=first.Kinematics,
+                                      Machine=first.Machine)
+    except DSCarverError as exc:
+        document.abortTransaction()
+        FreeCAD.Console.PrintError(f"DSCarver: rest finishing of {setups.Label}: {exc}\n")
+        return []
+    document.commitTransaction()
+    for tool in outcome.tools:
+        FreeCAD.Console.PrintMessage(f"DSCarver: rest tool T{tool['number']} ({tool['cutter'].diameter:g} mm): "
+                                     + (", ".join(op.Label for op in tool["ops"]) or "nothing left for it") + "\n")
+    FreeCAD.Console.PrintMessage(f"DSCarver: above 1.1 x the target: {outcome.left_before_mm2:.1f} mm^2 after the "
+                                 f"finishing, {outcome.left_after_mm2:.1f} mm^2 after the rest tools\n")
+    return outcome.ops
 
 
 def finish_surface(surface, faces, job):

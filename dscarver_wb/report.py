@@ -309,7 +309,7 @@ def unfinished(carved: dict, threshold_percent: float) -> str:
         return f"{value:.1f} mm^2 ({100 * value / area:.1f}%)" if area > 0 else f"{value:.1f} mm^2"
 
     drilled, edges = carved.get("drilled_area_mm2", 0.0), carved.get("end_mill_area_mm2", 0.0)
-    unreached = carved['inaccessible_area_mm2'] - drilled - edges
+    unreached = max(0.0, carved['inaccessible_area_mm2'] - drilled - edges)     # no -0.0 from rounding
     lines = [f"  no path: {share(unreached + carved.get('unassigned_area_mm2', 0.0))} "
              f"of {area:.1f} mm^2 (unreached {unreached:.1f}, "
              f"unfinished specks {carved.get('unassigned_area_mm2', 0.0):.1f}; limit {threshold_percent:g}%)"]

@@ -257,6 +257,27 @@ def step_finish_setups(out):
     pump(0.2)
     out["ops_after_second_run"] = sum(len(j.Operations.Group) for j in jobs)
     out["jobs_after_second_run"] = len([o for o in FreeCAD.ActiveDocument.Objects if hasattr(o, "Operations")])
+    # Rest tools named on the Setups object: the command follows the finishing with them, once;
+    # naming them does not recompute the decomposition.
+    decomposition.RestTools = "2"
+    out["setups_touched_by_rest_tools"] = "Touched" in decomposition.State
+    select(decomposition)
+    started = time.time()
+    FreeCADGui.runCommand("DSCarver_FermatFinish")
+    pump(0.2)
+    out["rest_s"] = time.time() - started
+    rest = [op for j in jobs for op in j.Operations.Group if type(op.Proxy).__name__ == "ObjectRestFinish"]
+    out["rest_ops"] = [op.Label for op in rest]
+    out["rest_tools"] = sorted({int(op.ToolController.ToolNumber) for op in rest})
+    out["rest_states"] = [list(op.State) for op in rest]
+    out["rest_diameters"] = sorted({round(float(op.ToolController.Tool.Diameter), 3) for op in rest})
+    out["controllers_after_rest"] = sum(len(j.Tools.Group) for j in jobs)
+    select(decomposition)
+    FreeCADGui.runCommand("DSCarver_FermatFinish")
+    pump(0.2)
+    out["ops_after_rest_again"] = sum(len(j.Operations.Group) for j in jobs)
+    out["controllers_after_rest_again"] = sum(len(j.Tools.Group) for j in jobs)
+    decomposition.RestTools = ""
 
 
 def op_panel_page(op):

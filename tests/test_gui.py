@@ -128,6 +128,13 @@ def test_fermat_finish_makes_one_operation_per_patch_in_the_job_of_its_setup(gui
     # Again: the same Jobs, no second operation for any patch.
     assert out["ops_after_second_run"] == setups["counts"][1]
     assert out["jobs_after_second_run"] == len(out["jobs"])
+    # RestTools 2 on the Setups object: the command adds the 2 mm ball's rest operations (T2) after
+    # the finishing, once; naming the tools does not recompute the decomposition.
+    assert not out["setups_touched_by_rest_tools"]
+    assert out["rest_ops"] and out["rest_tools"] == [2] and out["rest_diameters"] == [2.0]
+    assert all(state == ["Up-to-date"] for state in out["rest_states"])
+    assert out["ops_after_rest_again"] == setups["counts"][1] + len(out["rest_ops"])
+    assert out["controllers_after_rest_again"] == out["controllers_after_rest"] == 2 * len(out["jobs"])
 
 
 def test_operation_panel_follows_freecads_cam_panels(gui):

@@ -10,7 +10,8 @@ import tempfile
 
 from ..core.errors import DSCarverError, InputError
 
-OUTPUT = 8 | 1  # Prop_Output | Prop_ReadOnly: results never trigger a recompute, users cannot edit
+FOLLOW_UP = 8   # Prop_Output: an input for later commands, which does not recompute the object
+OUTPUT = FOLLOW_UP | 1  # | Prop_ReadOnly: results never trigger a recompute, users cannot edit
 # A result property's value when there is no result.
 EMPTY = {"App::PropertyInteger": 0, "App::PropertyArea": 0.0, "App::PropertyLength": 0.0,
          "App::PropertyAngle": 0.0, "App::PropertyBool": False, "App::PropertyString": "",
@@ -36,11 +37,11 @@ class Stateless:
 
 
 def add_properties(obj, inputs, results, enumerations: dict, result_file: bool = True) -> None:
-    """Inputs (type, name, group, tip, default) and read-only results (type, name, tip) that the
-    object lacks; `enumerations` maps each enumeration property to its choices."""
-    for kind, name, group, tip, default in inputs:
+    """Inputs (type, name, group, tip, default[, attributes]) and read-only results (type, name,
+    tip) that the object lacks; `enumerations` maps each enumeration property to its choices."""
+    for kind, name, group, tip, default, *attributes in inputs:
         if name not in obj.PropertiesList:
-            obj.addProperty(kind, name, group, tip)
+            obj.addProperty(kind, name, group, tip, *attributes)
             if kind == "App::PropertyEnumeration":
                 setattr(obj, name, enumerations[name])
             elif default is not None:

@@ -109,6 +109,10 @@ class RestControllers:
     def __call__(self, job) -> None:
         for n, cutter in enumerate(self.cutters):
             number = FIRST_REST_NUMBER + n
+            existing = cam.ball_end_of(job, cutter.diameter)
+            if existing is not None and int(existing.ToolNumber) == number:     # a Job made before
+                self.made[(job.Name, number)] = existing
+                continue
             controller = cam.ball_end_controller(self.document, cutter.diameter, cutter.flute_length,
                                                  cutter.shank_diameter, feed=self.options.feed,
                                                  spindle=self.options.spindle, number=number,

@@ -21,7 +21,7 @@ from ..core.choices import SOLVERS
 from ..core.errors import InputError
 from ..core.setups.decomposition import Decomposition, DecompositionSettings, decompose
 from . import progress
-from .feature import ResultFeature, kind, new_feature
+from .feature import FOLLOW_UP, ResultFeature, kind, new_feature
 
 TYPE_NAME = "DSCarver Setups"
 _SETTINGS = DecompositionSettings()   # the defaults
@@ -42,6 +42,10 @@ INPUTS = [
     ("App::PropertyBool", "KeepSpecks", "Patches",
      "Keep small patches no neighbour can take as patches of their own (else they are reported "
      "as left unfinished)", _SETTINGS.keep_specks),
+    ("App::PropertyString", "RestTools", "Rest finishing",
+     "Smaller ball ends (mm, largest first, e.g. 2,1; D:FLUTES:SHANK for flute length and shank) with which "
+     "the Fermat finish command follows the finishing of these patches where the ball leaves material; "
+     "empty: none. Changing it does not recompute the decomposition", "", FOLLOW_UP),
 ]
 RESULTS = [
     ("App::PropertyFileIncluded", "ResultFile", "The whole result, kept in the document (.npz)"),
@@ -81,6 +85,20 @@ class SetupsFeature(ResultFeature):
                                      alpha=obj.Alpha, smoothness=obj.Smoothness,
                                      boundary_smoothing=obj.BoundarySmoothing,
                                      min_patch_cells=obj.MinPatchCells, keep_specks=obj.KeepSpecks)
+
+    def rest_cutters(self, obj) -> list:
+        """The RestTools as cutters (core.finish.rest.rest_cutters: smaller than the analysed
+        ball, largest first); none when the field is empty."""
+        from ..core.finish.rest import parse_rest_tools, rest_cutters
+
+        tools = parse_rest_tools(obj.RestTools)
+        if not tools:
+            return []
+        source = obj.Accessibility
+        if source is None or kind(source) != "Accessibility":
+            raise InputError("no DSCarver Accessibility object is linked", obj.Label,
+                             "set the Accessibility property to an accessibility analysis")
+        return rest_cutters(tools, source.Proxy.cutter(source))
 
     def _accessibility(self, obj):
         source = obj.Accessibility

@@ -306,6 +306,7 @@ class SetupsPanel(ObjectPanel):
 
     def check(self, snapshot):
         self.obj.Proxy.settings(snapshot)
+        self.obj.Proxy.rest_cutters(snapshot)
 
 
 class FormPanel(CheckedPanel):
