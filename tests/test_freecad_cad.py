@@ -206,6 +206,24 @@ class TestCadParts(unittest.TestCase):
         self.assertIn("gouge", measure.stdout)
 
 
+    def test_a_mesh_goes_into_the_document_as_it_is_coincident_corners_merged_exactly(self):
+        from dscarver_wb.app.partmesh import merged_points, mesh_to_feature
+        from dscarver_wb.core.geometry.mesh import TriMesh
+
+        # A tetrahedron with one corner given twice: merged, numbered as the faces first use it.
+        V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1], [1, 0, 0.0]])
+        F = np.array([[0, 2, 1], [0, 4, 3], [0, 3, 2], [1, 2, 3]])
+        points, facets = merged_points(V, F)
+        np.testing.assert_array_equal(points, V[[0, 2, 1, 3]])
+        np.testing.assert_array_equal(points[facets], V[F])
+        # A gmsh tessellation of a filleted block: FreeCAD holds exactly its points and faces (a
+        # triangle soup of a 9739-face STEP once came back with a vertex split in two).
+        box = Part.makeBox(24, 18, 8)
+        mesh = mesh_from_object(self.feature(box.makeFillet(3.0, box.Edges)), CadMeshing(max_edge=1.5))
+        back = mesh_from_object(mesh_to_feature(self.doc, TriMesh(mesh.vertices, mesh.faces, "pad"), "Pad"))
+        self.assertEqual((len(back.vertices), len(back.faces)), (len(mesh.vertices), len(mesh.faces)))
+        np.testing.assert_allclose(back.vertices[back.faces], mesh.vertices[mesh.faces], atol=1e-5)
+
     def test_a_cad_parts_faces_stay_with_its_mesh_in_the_document_and_the_analysis(self):
         from dscarver_wb.app import accessibility
         from dscarver_wb.app.partmesh import FACE_GROUPS, mesh_to_feature

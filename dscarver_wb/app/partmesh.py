@@ -195,18 +195,38 @@ def _from_topology(points, facets, label: str, origin: str, groups=None) -> TriM
     return TriMesh(V, F, label, (f"from FreeCAD: {origin}",), groups)
 
 
+def merged_points(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(points, facets): the positions the faces use, coincident ones once, numbered in the
+    order the faces first use them."""
+    if not len(F):
+        return np.zeros((0, 3)), np.zeros((0, 3), np.int64)
+    _, position = np.unique(V, axis=0, return_inverse=True)
+    corners = position.reshape(-1)[F.ravel()]
+    groups, first = np.unique(corners, return_index=True)
+    rank = np.empty(len(groups), np.int64)
+    rank[np.argsort(first, kind="stable")] = np.arange(len(groups))
+    number = np.full(int(groups.max()) + 1, -1, np.int64)
+    number[groups] = rank
+    return V[F.ravel()[np.sort(first)]], number[corners].reshape(-1, 3)
+
+
 def mesh_to_feature(document, mesh: TriMesh, name: str = "Part"):
     """A Mesh::Feature holding `mesh`, added to `document`. The arrays are checked first (FreeCAD's
     mesh kernel would drop a corner at NaN and carry on with another solid), and FreeCAD's copy
     must hold every vertex and face it was given."""
     import Mesh
 
+    import FreeCAD
+
     check_arrays(mesh)
-    kernel = Mesh.Mesh([tuple(map(tuple, mesh.vertices[face])) for face in mesh.faces])
-    # FreeCAD merges coincident points: compare with the distinct positions the faces use.
-    used = len(np.unique(mesh.vertices[np.unique(mesh.faces)], axis=0)) if len(mesh.faces) else 0
-    if kernel.CountFacets != len(mesh.faces) or kernel.CountPoints != used:
-        raise InputError(f"FreeCAD's mesh kernel changed the part ({used} vertices, {len(mesh.faces)} faces "
+    # Given as points and facets, not as a triangle soup: FreeCAD's merging of a soup's points
+    # within a tolerance is not transitive and split a vertex of a valid gmsh tessellation (a STEP
+    # of 9739 faces: 22019 points became 22020). Coincident points are merged here, exactly, in
+    # the order the faces first use them (as the soup did).
+    points, facets = merged_points(mesh.vertices, mesh.faces)
+    kernel = Mesh.Mesh(([FreeCAD.Vector(*p) for p in points.tolist()], [tuple(f) for f in facets.tolist()]))
+    if kernel.CountFacets != len(facets) or kernel.CountPoints != len(points):
+        raise InputError(f"FreeCAD's mesh kernel changed the part ({len(points)} vertices, {len(facets)} faces "
                          f"became {kernel.CountPoints} and {kernel.CountFacets})", mesh.name,
                          "check it with dscarver inspect and repair it (weld, degenerate, duplicates)")
     feature = document.addObject("Mesh::Feature", name)
