@@ -32,7 +32,7 @@ from ..geometry.remesh import clip_to_level, midpoint_split
 from ..geometry.spatial import NearestPoints, RayScene
 from ..geometry.topology import edge_table, face_adjacency
 from . import chords, contourparallel, fermat, heat, isolines, links, pathrefine, zigzag
-from .cutterlocation import CutterLocations, keep_clear, locate, lowest_lift
+from .cutterlocation import MOVE_TOLERANCE, CutterLocations, keep_clear, locate, lowest_lift
 from .scallop import check_scallop, flat_gap
 
 RETRACT_MARGIN = 1.0    # mm beside the cutter's widest body a retraction's traverse must clear
@@ -302,7 +302,7 @@ def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSetti
                                  settings.chord_share * settings.scallop, settings.chord_side_share * settings.scallop)
     keep, clearance = keep_clear(locations, keep, near, R)
     timings["total"] = clock.total
-    return FinishingPath(axis, contacts, contact_normals, locations, surface.with_arrays(V, F),
+    path = FinishingPath(axis, contacts, contact_normals, locations, surface.with_arrays(V, F),
                          settings.margin * flat,
                          (float(gaps.min()), float(gaps.max())),
                          float(face_areas(V, F)[unfit_faces].sum()), lifted_length,
@@ -311,6 +311,70 @@ def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSetti
                          stats["loops"], stats["chains"], stats["branches"], stats["refine_iterations"],
                          stats["widest"], stats["narrowest"], settings.pattern, settings.scallop, stats["passes"],
                          stats["links"], link_heights, entry_heights, timings).keeping(keep, clearance)
+    entered = open_ends(path, near, R, corridor)
+    if entered is None:
+        raise InputError("no run of the patch can be entered along the tool axis", surface.name,
+                         "the patch lies under an overhang along its axis: choose another axis or setup")
+    if entered is not path:
+        entered.entry_heights = _entry_heights(near, entered.locations, entered.locations.run_slices(), axis, R)
+    return entered
+
+
+ALONG_AXIS_STEP = 0.1       # mm between checked ball centres of a descent or an ascent
+
+
+def open_ends(path: FinishingPath, near: NearestPoints, radius: float, corridor: float):
+    """The path with each run entered and left straight along the axis clear of the part, or
+    None when no run can be: the cutter-location stage checks the moves of a run, not the plunge
+    onto its first location nor the ascent from its last, and where a run starts beside a wall
+    that leans over it (a zigzag pass ending at a tilted plane's edge on the fandisk: 7.5 um into
+    the part 1.4 mm above the start) the ball would meet the part on the way. Such ends are trimmed
+    to the first (last) location whose descent (ascent) is clear, a run with none is dropped, and
+    the retraction heights are planned again (the entry heights are the caller's)."""
+    axis = path.axis
+    V = near.mesh.vertices
+    top = float((V @ axis).max()) + 2.0 * radius
+    L = path.locations
+    runs = L.run_slices()
+    heights = L.tips @ axis
+
+    def clear(index: np.ndarray, to: float) -> np.ndarray:
+        """Whether the ball goes from locations `index` up the axis to tip height `to` clear."""
+        rise = np.maximum(to - heights[index], 0.0)
+        steps = np.maximum(1, np.ceil(rise / ALONG_AXIS_STEP).astype(int))
+        owner = np.repeat(np.arange(len(index)), steps)
+        first = np.concatenate([[0], np.cumsum(steps)[:-1]])
+        t = (np.arange(len(owner)) - first[owner] + 1) / steps[owner] * rise[owner]
+        points = L.centres[index[owner]] + t[:, None] * axis
+        ok = near.nearest(points)[0] >= radius - MOVE_TOLERANCE
+        return np.bincount(owner, ~ok, minlength=len(index)) == 0
+
+    keep = np.zeros(L.count, bool)
+    for k, s in enumerate(runs):
+        before = top if k == 0 else path.link_heights[k - 1] + 2.0
+        after = top if k == len(runs) - 1 else path.link_heights[k] + 2.0
+        index = np.arange(s.start, s.stop)
+        down, up = bool(clear(index[:1], before)[0]), bool(clear(index[-1:], after)[0])
+        if down and up:
+            keep[index] = True
+            continue
+        ok_down = clear(index, before) if not down else np.r_[True, np.zeros(len(index) - 1, bool)]
+        ok_up = clear(index, after) if not up else np.r_[np.zeros(len(index) - 1, bool), True]
+        if ok_down.any() and ok_up.any():
+            a, b = int(np.argmax(ok_down)), len(index) - 1 - int(np.argmax(ok_up[::-1]))
+            if a <= b:
+                keep[index[a:b + 1]] = True
+    if not keep.any():
+        return None
+    if keep.all():
+        return path
+    trimmed = path.keeping(keep)
+    locations = trimmed.locations
+    ends = locations.run_slices()
+    trimmed.link_heights = [links.traverse_height(V, axis, locations.tips[a.stop - 1], locations.tips[b.start],
+                                                  corridor) for a, b in zip(ends[:-1], ends[1:])]
+    trimmed.timings = dict(path.timings, trimmed_locations=int((~keep).sum()))
+    return trimmed
 
 
 def _entry_heights(near: NearestPoints, locations: CutterLocations, ends, axis, radius) -> list:

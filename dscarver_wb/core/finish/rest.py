@@ -47,7 +47,7 @@ from ..geometry.mesh import TriMesh, barycentric_points, edge_lengths, face_area
 from ..geometry.spatial import NearestPoints, RayScene
 from ..geometry.topology import face_adjacency
 from .cutterlocation import CutterLocations, locate
-from .finishing import RETRACT_MARGIN, FinishSettings, finish_surface, submesh
+from .finishing import RETRACT_MARGIN, FinishSettings, finish_surface, open_ends, submesh
 from .links import traverse_height
 from .scallop import flat_gap, residual_of_tools, segment_samples
 
@@ -301,68 +301,23 @@ def finish_rest(mesh: TriMesh, faces: np.ndarray, axis, cutter: Cutter, settings
     return merged
 
 
-ALONG_AXIS_STEP = 0.1       # mm between checked ball centres of a descent or an ascent
 LINK_REACH = 4.0            # rest pieces at most this many ball diameters apart are joined on the surface
 LINK_RISE = 0.5             # ... unless the ball would rise more than this many radii over it
 
 
 def _open_ends(path, near: NearestPoints, radius: float, corridor: float):
-    """The path with each run entered and left straight along the axis clear of the part: the
-    cutter-location stage tests the bodies above the ball by rays, between which a thin edge of
-    the part can slip; in the crevices rest tools work in, a ball coming down the axis onto a run's
-    first location (or going up from its last) could meet it. Such ends are trimmed to the first
-    (last) location whose descent (ascent) is clear, a run with none is dropped; retraction heights
-    are planned again. Each entry's rapid descent stops at the rim of the part around it (the
-    highest point of the part within the corridor of the cutter: the ball is clear of the part
-    there): the previous ball left material in the crease, thicker than a clearance from the part
-    can know, and the plunge at feed goes on from there."""
-    axis = path.axis
-    V = near.mesh.vertices
-    top = float((V @ axis).max()) + 2.0 * radius
-    L = path.locations
-    runs = L.run_slices()
-    heights = L.tips @ axis
-
-    def clear(index: np.ndarray, to: float) -> np.ndarray:
-        """Whether the ball goes from locations `index` up the axis to tip height `to` clear."""
-        rise = np.maximum(to - heights[index], 0.0)
-        steps = np.maximum(1, np.ceil(rise / ALONG_AXIS_STEP).astype(int))
-        owner = np.repeat(np.arange(len(index)), steps)
-        first = np.concatenate([[0], np.cumsum(steps)[:-1]])
-        t = (np.arange(len(owner)) - first[owner] + 1) / steps[owner] * rise[owner]
-        points = L.centres[index[owner]] + t[:, None] * axis
-        ok = near.nearest(points)[0] >= radius - 2e-3
-        return np.bincount(owner, ~ok, minlength=len(index)) == 0
-
-    keep = np.zeros(L.count, bool)
-    for k, s in enumerate(runs):
-        before = top if k == 0 else path.link_heights[k - 1] + 2.0
-        after = top if k == len(runs) - 1 else path.link_heights[k] + 2.0
-        index = np.arange(s.start, s.stop)
-        down, up = bool(clear(index[:1], before)[0]), bool(clear(index[-1:], after)[0])
-        if down and up:
-            keep[index] = True
-            continue
-        ok_down = clear(index, before) if not down else np.r_[True, np.zeros(len(index) - 1, bool)]
-        ok_up = clear(index, after) if not up else np.r_[np.zeros(len(index) - 1, bool), True]
-        if ok_down.any() and ok_up.any():
-            a, b = int(np.argmax(ok_down)), len(index) - 1 - int(np.argmax(ok_up[::-1]))
-            if a <= b:
-                keep[index[a:b + 1]] = True
-    if not keep.any():
+    """The path with each run entered and left straight along the axis clear of the part
+    (finishing.open_ends: in the crevices rest tools work in, a ball coming down the axis onto a
+    run's first location could meet the part). Each entry's rapid descent stops at the rim of
+    the part around it (the highest point of the part within the corridor of the cutter: the
+    ball is clear of the part there): the previous ball left material in the crease, thicker
+    than a clearance from the part can know, and the plunge at feed goes on from there."""
+    trimmed = open_ends(path, near, radius, corridor)
+    if trimmed is None:
         raise InputError("no run of the rest patch can be entered along the tool axis", None,
                          "the crease is reached only under an overhang: finish it from another setup")
-    if keep.all():
-        trimmed = path
-    else:
-        trimmed = path.keeping(keep)
-        locations = trimmed.locations
-        ends = locations.run_slices()
-        trimmed.link_heights = [traverse_height(V, axis, locations.tips[a.stop - 1], locations.tips[b.start], corridor)
-                                for a, b in zip(ends[:-1], ends[1:])]
-        trimmed.timings = dict(path.timings, trimmed_locations=int((~keep).sum()))
     tips = trimmed.locations.tips
-    trimmed.entry_heights = [traverse_height(V, axis, tips[e.start], tips[e.start], corridor)
+    trimmed.entry_heights = [traverse_height(near.mesh.vertices, path.axis, tips[e.start], tips[e.start], corridor)
                              for e in trimmed.locations.run_slices()]
     return trimmed
 
