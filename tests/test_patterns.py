@@ -64,11 +64,13 @@ def test_each_pattern_meets_the_target_on_a_plate_with_a_hole(holed_plate, patte
 def test_zigzag_passes_lie_in_planes_through_the_axis_at_the_flat_step(holed_plate):
     _, paths = holed_plate
     path = paths["zigzag"]
-    # The plate's narrowest width is along y: passes run along x, one plane per y level.
-    planes = planes_of(path.contacts, 1)
+    # The plate's narrowest width is along y: passes run along x, one plane per y level (a
+    # straight pass keeps few points within the chord tolerance: its ends and around the hole).
+    planes = planes_of(path.contacts, 1, least=1)
     step, flat = np.diff(planes), 0.95 * scallop.flat_gap(R, SCALLOP)
     # Full steps from the first plane; the last one, half a step inside the far edge, closer.
-    assert np.allclose(np.sort(step)[1:], flat, rtol=1e-3) and step.min() <= flat
+    # (Points are read to 1 um: a plane of a few points is known to about that.)
+    assert np.allclose(np.sort(step)[1:], flat, rtol=0, atol=2.5e-3) and step.min() <= flat
     assert planes.min() == pytest.approx(0.5 * flat, abs=1e-3)
     assert planes.max() == pytest.approx(18.0 - 0.5 * flat, abs=1e-3)
 
