@@ -112,3 +112,36 @@ def test_a_rest_tool_must_be_smaller_than_the_finishing_ball():
         rest_cutters(parse_rest_tools("4"), Cutter.ball_end(4.0))
     with pytest.raises(InputError, match="same diameter"):
         rest_cutters(parse_rest_tools("2,2"), Cutter.ball_end(4.0))
+
+
+def test_many_small_rest_pieces_and_a_large_one_each_get_their_passes():
+    # Spots as the finishing leaves them (a few faces each, many of them: made in one batch, one
+    # closed loop each) and one region that needs a spiral of its own, on a flat plate.
+    xs = np.arange(0.0, 20.0 + 1e-9, 0.25)
+    X, Y = np.meshgrid(xs, xs, indexing="ij")
+    plate = TriMesh(np.stack([X, Y, np.zeros_like(X)], axis=-1).reshape(-1, 3),
+                    _grid_faces(len(xs), len(xs), False, False), "plate")
+    cells = (len(xs) - 1) ** 2
+
+    def quad(i, j):             # the two triangles of grid cell (i, j)
+        return [i * (len(xs) - 1) + j, cells + i * (len(xs) - 1) + j]
+
+    spots = [[f for a in range(i, i + 2) for b in range(j, j + 2) for f in quad(a, b)]
+             for i in range(4, 72, 9) for j in range(4, 40, 9)]
+    large = [f for a in range(10, 30) for b in range(48, 72) for f in quad(a, b)]
+    faces = np.unique(np.concatenate(spots + [large]))
+    ball = Cutter.ball_end(1.0)
+    path = finish_rest(plate, faces, [0, 0, 1], ball, SETTINGS, plate)
+    assert path.timings["skipped_pieces"] == 0
+    points, normals = surface_samples(TriMesh(plate.vertices, plate.faces[faces], "pieces"), 0.03)
+    heights = residual_of_tools(points, normals, [(path.runs("centres"), ball.ball_radius)], TARGET).heights
+    # Bare pieces (no blend into a finished surface around them): within the target but at
+    # their outer corners; a 0.5 mm spot's loop leaves its corners a little above it.
+    large_piece = (points[:, 0] >= 2.5) & (points[:, 0] <= 7.5) & (points[:, 1] >= 12) & (points[:, 1] <= 18)
+    assert np.mean(heights[large_piece] <= 1.1 * TARGET) >= 0.97
+    assert np.mean(heights[~large_piece] <= 1.1 * TARGET) >= 0.9
+    assert -heights.min() <= 0.002
+    # The spots' loops do not wander: every tip lies over a piece or a link between two.
+    tips = np.vstack(path.runs())
+    assert np.abs(tips[:, 2]).max() < 1e-3
+    assert path.cutting_runs <= len(spots) + 1

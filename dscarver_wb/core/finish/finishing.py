@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
@@ -210,7 +211,7 @@ def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSetti
     runs; locations are checked against `part` (the whole part; the surface itself by default),
     through `queries` = (NearestPoints, RayScene) of it when the caller already built them."""
     clock = Stopwatch()
-    timings, lap = clock.timings, clock.lap
+    lap = clock.lap
 
     def begin(stage: str, fraction: float) -> None:
         """Report the stage now running (again, as it advances)."""
@@ -270,19 +271,53 @@ def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSetti
                                 settings, stats, lap, begin)]
 
     begin("cutter locations", 0.8)
+    part = part if part is not None else surface
+    queries = queries_of(part, queries)
+    path = _located_path(surface.with_arrays(V, F), runs, gaps, fits, vertex_tree, project, axis, cutter,
+                         settings, part, queries, stats, clock)
+    near = queries[0]
+    entered = open_ends(path, near, R, _corridor(cutter))
+    if entered is None:
+        raise InputError("no run of the patch can be entered along the tool axis", surface.name,
+                         "the patch lies under an overhang along its axis: choose another axis or setup")
+    if entered is not path:
+        entered.entry_heights = _entry_heights(near, entered.locations, entered.locations.run_slices(), axis, R)
+    return entered
+
+
+def queries_of(part: TriMesh, queries=None) -> tuple:
+    """(NearestPoints, RayScene) of the part: the caller's when it built them."""
+    return queries or (NearestPoints(part), RayScene(part))
+
+
+def _corridor(cutter: Cutter) -> float:
+    """Half-width of the column a retraction's traverse must find clear."""
+    return max(b.radius for b in cutter.bodies()) + RETRACT_MARGIN
+
+
+def _located_path(surface: TriMesh, runs: list, gaps, fits, vertex_tree, project, axis, cutter: Cutter,
+                  settings: FinishSettings, part: TriMesh, queries, stats: dict, clock: Stopwatch,
+                  retractions: bool = True) -> FinishingPath:
+    """The FinishingPath of pattern runs on the refined `surface` (gaps and fits per vertex):
+    resampled, projected, located against the whole part, thinned to the chord tolerance; with
+    `retractions`, the heights of the traverses between runs and of each run's rapid descent
+    (without, a caller that joins the runs otherwise plans them)."""
+    R = cutter.ball_radius
+    V, F = surface.vertices, surface.faces
     pieces = [pathrefine.resample(run, settings.point_spacing) for run in runs]
     run_ids = np.repeat(np.arange(len(pieces)), [len(p) for p in pieces])
     contacts, contact_normals = project(np.vstack(pieces))
-    part = part if part is not None else surface
-    near, scene = queries or (NearestPoints(part), RayScene(part))
+    near, scene = queries_of(part, queries)
     locations = locate(contacts, contact_normals, axis, cutter, near, scene, runs=run_ids)
-    corridor = max(b.radius for b in cutter.bodies()) + RETRACT_MARGIN
-    ends = locations.run_slices()
-    link_heights = [links.traverse_height(part.vertices, axis, locations.tips[a.stop - 1],
-                                          locations.tips[b.start], corridor)
-                    for a, b in zip(ends[:-1], ends[1:])]
-    entry_heights = _entry_heights(near, locations, ends, axis, R)
-    lap("cutter locations")
+    link_heights, entry_heights = [], []
+    if retractions:
+        corridor = _corridor(cutter)
+        ends = locations.run_slices()
+        link_heights = [links.traverse_height(part.vertices, axis, locations.tips[a.stop - 1],
+                                              locations.tips[b.start], corridor)
+                        for a, b in zip(ends[:-1], ends[1:])]
+        entry_heights = _entry_heights(near, locations, ends, axis, R)
+    clock.lap("cutter locations")
 
     def gap_at(points):
         return gaps[vertex_tree.query(points)[1]]
@@ -301,8 +336,9 @@ def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSetti
     keep = chords.kept_locations(locations.tips, normals_all, locations.runs, locations.inserted,
                                  settings.chord_share * settings.scallop, settings.chord_side_share * settings.scallop)
     keep, clearance = keep_clear(locations, keep, near, R)
-    timings["total"] = clock.total
-    path = FinishingPath(axis, contacts, contact_normals, locations, surface.with_arrays(V, F),
+    clock.timings["total"] = clock.total
+    flat = flat_gap(R, settings.scallop)
+    return FinishingPath(np.asarray(axis, float), contacts, contact_normals, locations, surface,
                          settings.margin * flat,
                          (float(gaps.min()), float(gaps.max())),
                          float(face_areas(V, F)[unfit_faces].sum()), lifted_length,
@@ -310,14 +346,75 @@ def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSetti
                          float(max(0.0, left.max())) if len(left) else 0.0,
                          stats["loops"], stats["chains"], stats["branches"], stats["refine_iterations"],
                          stats["widest"], stats["narrowest"], settings.pattern, settings.scallop, stats["passes"],
-                         stats["links"], link_heights, entry_heights, timings).keeping(keep, clearance)
-    entered = open_ends(path, near, R, corridor)
-    if entered is None:
-        raise InputError("no run of the patch can be entered along the tool axis", surface.name,
-                         "the patch lies under an overhang along its axis: choose another axis or setup")
-    if entered is not path:
-        entered.entry_heights = _entry_heights(near, entered.locations, entered.locations.run_slices(), axis, R)
-    return entered
+                         stats["links"], link_heights, entry_heights, clock.timings).keeping(keep, clearance)
+
+
+def finish_pieces(surface: TriMesh, axis, cutter: Cutter, settings: FinishSettings = FinishSettings(),
+                  part: TriMesh | None = None, queries=None):
+    """One pass for each small piece of `surface` (a mesh of many open pieces, such as the spots a
+    rest tool finishes), computed for all of them at once: the refinement, the iso-scallop field
+    (its matrices block-diagonal over the pieces, one factorisation), the loops and the cutter
+    locations are one call each instead of one per piece, which for pieces of a few faces costs
+    far more than the work itself. A piece whose field holds one loop (its farthest point less
+    than one and a half passes from its border) gets the loop finish_surface's field patterns
+    give it, half a pass in (along its middle when it is narrower), closed, as a run of its own;
+    the others need a spiral of their own and are left to finish_surface.
+    Returns (path, run_piece, face_piece, spiral_pieces): the path of the one-loop pieces (None
+    when there are none; no retraction heights: the caller joins its runs), the piece of each of
+    its runs (runs of a piece consecutive), the piece of each face of `surface` (its vertex-
+    connected components) and the pieces left. Only for the field patterns (fermat, contour)."""
+    if settings.pattern not in ("fermat", "contour"):
+        raise InputError(f"pieces are batched only in the field patterns, not '{settings.pattern}'", surface.name,
+                         "finish each piece with finish_surface")
+    clock = Stopwatch()
+    R = cutter.ball_radius
+    check_scallop(settings.scallop, R)
+    axis = np.asarray(axis, dtype=np.float64)
+    axis = axis / np.linalg.norm(axis)
+    _, face_piece = connected_components(_vertex_graph(len(surface.vertices), surface.faces), directed=False)
+    face_piece = face_piece[surface.faces[:, 0]]
+    flat = flat_gap(R, settings.scallop)
+    V, F, normals, tensors, _ = _refine_patch(surface.vertices, surface.faces, settings.edge_ratio * flat)
+    clock.lap("refine")
+    count, vertex_piece = connected_components(_vertex_graph(len(V), F), directed=False)
+    # Midpoint subdivision keeps the original vertices' numbers: the pieces' labels carry over.
+    relabel = np.zeros(count, np.int64)
+    relabel[vertex_piece[surface.faces[:, 0]]] = face_piece
+    vertex_piece = relabel[vertex_piece]
+    pieces = int(face_piece.max()) + 1
+    table = edge_table(F)
+    boundary = np.unique(table.edges[table.boundary])
+    field_ = heat.scallop_field(V, F, boundary, normals, tensors, R, settings.scallop, settings.heat_iterations,
+                                settings.margin)
+    clock.lap("scallop field")
+    step = field_.flat_gap
+    peak = np.zeros(pieces)
+    np.maximum.at(peak, vertex_piece, field_.phi)
+    passes = np.floor((peak - 0.5 * step) / step).astype(np.int64) + 1
+    one = (passes <= 1) & (peak > 0)
+    level = np.where(passes == 1, 0.5 * step, 0.5 * peak)
+    # One level curve for all: each one-loop piece's field scaled so its loop lies at 1.
+    scaled = np.where(one[vertex_piece], field_.phi / np.where(one, level, 1.0)[vertex_piece], 0.0)
+    loops = [loop for loop in isolines.level_curves(V, F, scaled, np.array([1.0])) if loop.closed]
+    loop_piece = np.array([vertex_piece[loop.below[0]] for loop in loops], dtype=np.int64)
+    order = np.argsort(loop_piece, kind="stable")
+    clock.lap("loops")
+    spiral_pieces = np.flatnonzero(passes >= 2)
+    if not len(loops):
+        return None, np.zeros(0, np.int64), face_piece, spiral_pieces
+    runs = [np.vstack([loops[k].points, loops[k].points[:1]]) for k in order]
+    stats = dict(loops=len(loops), chains=len(loops), branches=0, refine_iterations=0, widest=np.nan,
+                 narrowest=np.nan, passes=len(loops), links=0)
+    path = _located_path(surface.with_arrays(V, F), runs, field_.gap, field_.fits, cKDTree(V),
+                         SurfaceProjector(V, F, normals), axis, cutter, settings,
+                         part if part is not None else surface, queries, stats, clock, retractions=False)
+    return path, loop_piece[order], face_piece, spiral_pieces
+
+
+def _vertex_graph(n: int, F: np.ndarray) -> sp.csr_matrix:
+    """Vertices joined by the sides of the faces."""
+    sides = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
+    return sp.coo_matrix((np.ones(len(sides)), (sides[:, 0], sides[:, 1])), shape=(n, n)).tocsr()
 
 
 ALONG_AXIS_STEP = 0.1       # mm between checked ball centres of a descent or an ascent

@@ -47,7 +47,7 @@ from ..geometry.mesh import TriMesh, barycentric_points, edge_lengths, face_area
 from ..geometry.spatial import NearestPoints, RayScene
 from ..geometry.topology import face_adjacency
 from .cutterlocation import CutterLocations, locate
-from .finishing import RETRACT_MARGIN, FinishSettings, finish_surface, open_ends, submesh
+from .finishing import RETRACT_MARGIN, FinishSettings, finish_pieces, finish_surface, open_ends, submesh
 from .links import traverse_height
 from .scallop import flat_gap, residual_of_tools, segment_samples
 
@@ -265,10 +265,12 @@ def plan_round(mesh: TriMesh, part: TriMesh, residual: np.ndarray, target: float
 def finish_rest(mesh: TriMesh, faces: np.ndarray, axis, cutter: Cutter, settings: FinishSettings,
                 part: TriMesh, progress=None):
     """The rest path of a patch (faces of the cell mesh `mesh`): each edge-connected piece finished
-    by core.finishing along `axis` with `cutter`, the pieces in a nearest-next order joined into
-    one FinishingPath by feed moves over the part where they are close (SurfaceLink), else by
-    retractions; each run entered at feed from the rim of the part around it;
-    a piece too small for a pass is skipped and counted (FinishingPath.timings["skipped_pieces"],
+    along `axis` with `cutter`, the pieces in a nearest-next order joined into one FinishingPath by
+    feed moves over the part where they are close (SurfaceLink), else by retractions; each run
+    entered at feed from the rim of the part around it. In the field patterns the pieces one
+    loop finishes (most of them: spots of a few faces) are made together (finishing.finish_pieces),
+    the others by core.finishing one by one; in the zigzag every piece on its own.
+    A piece too small for a pass is skipped and counted (FinishingPath.timings["skipped_pieces"],
     its area in ["skipped_area_mm2"])."""
     pieces = _pieces(face_adjacency(mesh.faces), np.asarray(faces))
     if not pieces:
@@ -277,28 +279,75 @@ def finish_rest(mesh: TriMesh, faces: np.ndarray, axis, cutter: Cutter, settings
     order = _nearest_order([centroids[p].mean(axis=0) for p in pieces])
     queries = (NearestPoints(part), RayScene(part))
     areas = face_areas(mesh.vertices, mesh.faces)
-    paths, skipped, skipped_area = [], 0, 0.0
-    for n, k in enumerate(order):
+    made = {}                   # piece -> its FinishingPaths
+    spiral = list(range(len(pieces)))
+    small = [k for k in spiral if areas[pieces[k]].sum() < (SMALL_PIECE_GAPS * flat_gap(cutter.ball_radius,
+                                                                                        settings.scallop)) ** 2]
+    if settings.pattern in ("fermat", "contour") and small:
+        batched = _batched_pieces(mesh, [pieces[k] for k in small], axis, cutter, settings, part, queries)
+        spiral = sorted(set(spiral) - set(small) | {small[k] for k in batched.pop("spiral")})
+        made.update({small[k]: paths for k, paths in batched.items()})
+    for n, k in enumerate(spiral):
         V, F = submesh(mesh.vertices, mesh.faces, pieces[k])
         try:
-            path = finish_surface(TriMesh(V, F, f"{mesh.name} rest piece {n + 1}"), axis, cutter, settings, part,
-                                  queries=queries)
+            made[k] = [finish_surface(TriMesh(V, F, f"{mesh.name} rest piece {k + 1}"), axis, cutter, settings,
+                                      part, queries=queries)]
         except InputError:      # narrower than one pass of this ball: no path fits it
-            skipped += 1
-            skipped_area += float(areas[pieces[k]].sum())
             continue
-        paths.append(path)
         if progress:
-            progress("rest pieces", (n + 1) / len(order))
+            progress("rest pieces", (n + 1) / len(spiral))
+    paths = [path for k in order for path in made.get(k, [])]
     if not paths:
         raise InputError("no piece of the rest patch holds a pass of this ball", mesh.name,
                          "give a smaller rest tool or accept the residual there")
+    skipped = [k for k in range(len(pieces)) if k not in made]
     corridor = max(b.radius for b in cutter.bodies()) + RETRACT_MARGIN
     link = SurfaceLink(*queries, cutter, LINK_REACH * cutter.diameter, LINK_RISE * cutter.ball_radius,
                        settings.point_spacing)
     merged = _open_ends(merge_paths(paths, part.vertices, corridor, link), queries[0], cutter.ball_radius, corridor)
-    merged.timings.update(skipped_pieces=skipped, skipped_area_mm2=skipped_area)
+    merged.timings.update(skipped_pieces=len(skipped),
+                          skipped_area_mm2=float(sum(areas[pieces[k]].sum() for k in skipped)))
     return merged
+
+
+SMALL_PIECE_GAPS = 12.0     # rest pieces under this many flat gaps squared are tried in one batch
+
+
+def _batched_pieces(mesh: TriMesh, pieces: list, axis, cutter: Cutter, settings: FinishSettings, part: TriMesh,
+                    queries) -> dict:
+    """finish_pieces over the pieces: {piece: its FinishingPaths} for the one-loop pieces (one
+    per run, as merge_paths joins them: the batch's totals, its refined surface and its lifted
+    and unmachinable areas, on the first of them only), and under "spiral" the pieces that need
+    a spiral of their own."""
+    made = {}
+    everything = np.concatenate(pieces)
+    V, F = submesh(mesh.vertices, mesh.faces, everything)
+    owner = np.repeat(np.arange(len(pieces)), [len(p) for p in pieces])
+    path, run_piece, face_piece, spiral = finish_pieces(TriMesh(V, F, f"{mesh.name} rest pieces"), axis, cutter,
+                                                        settings, part, queries)
+    # The batch's pieces are vertex-connected: two of ours touching at a corner are one of its,
+    # whose paths go with the first (the others are made, with none of their own).
+    pairs = np.unique(np.column_stack([face_piece, owner]), axis=0)
+    ours = np.split(pairs[:, 1], np.flatnonzero(np.diff(pairs[:, 0])) + 1)
+    made["spiral"] = sorted(int(k) for piece in spiral for k in ours[piece])
+    if path is None:
+        return made
+    for piece in np.unique(run_piece):
+        for k in ours[piece]:
+            made[int(k)] = []
+    slices = path.locations.run_slices()
+    empty = TriMesh(np.zeros((0, 3)), np.zeros((0, 3), np.int64), path.surface.name)
+    for n, (s, piece) in enumerate(zip(slices, run_piece)):
+        keep = np.zeros(path.locations.count, bool)
+        keep[s] = True
+        one = path.keeping(keep)
+        if n:
+            one = replace(one, surface=empty, unmachinable_area=0.0, lifted_length=0.0, lifted_area=0.0,
+                          loops=1, chains=1, passes=1, timings={})
+        else:
+            one = replace(one, loops=1, chains=1, passes=1)
+        made.setdefault(int(ours[piece][0]), []).append(one)
+    return made
 
 
 LINK_REACH = 4.0            # rest pieces at most this many ball diameters apart are joined on the surface
