@@ -1,6 +1,6 @@
 """Rest finishing with smaller balls on every shared mesh, at the paper's setting.
 
-    .venv/bin/python bench/rest.py [MESH_DIR] [--only NAME] [--tools 2,1] [--work DIR] [--jobs 2] [--png DIR]
+    .venv/bin/python bench/rest.py [MESH_DIR] [--only NAME] [--tools 2,1] [--work DIR] [--jobs 1] [--png DIR]
 
 Each mesh is carved once with `dscarver carve --rest-tools 2,1` (60 mm, 4 mm ball, 0.02 mm
 scallop, 500 mm/min, the generic xyzac-trt machine; kept in --work, default out/bench/rest, and
@@ -10,7 +10,8 @@ twice: the finishing tool's cuts alone (before) and every tool's, each swept wit
 reaches, the setup sheet's), and of it the share within 1.1 x the target before and after; the
 gouge over every tool; the area no tool reaches; compute seconds of the finishing operations and
 of the rest finishing; machining minutes per tool (the planner's, as measure and verify time
-them). Meshes run --jobs at a time, each carve in a process of its own; --png DIR keeps the
+them). Meshes run --jobs at a time (default one: a carve computes its operations on two worker
+processes, app.parallel), each carve in a process of its own; --png DIR keeps the
 residual pictures of both measurements (<mesh>-residual-T1.png, <mesh>-residual.png).
 """
 
@@ -55,7 +56,8 @@ def main():
     parser = common.arguments("the residual on each part from six sides, before and after the rest tools")
     parser.add_argument("--tools", default="2,1", help="the rest tools (default 2,1)")
     parser.add_argument("--work", default=str(ROOT / "out" / "bench" / "rest"), help="where the carves are kept")
-    parser.add_argument("--jobs", type=int, default=2, help="meshes carved at once (default 2)")
+    parser.add_argument("--jobs", type=int, default=1, help="meshes carved at once (default 1: each carve's "
+                        "operations already run on two worker processes)")
     args = parser.parse_args()
     work = Path(args.work)
     work.mkdir(parents=True, exist_ok=True)

@@ -289,6 +289,8 @@ def cmd_carve(args) -> int:
     options.rough_tool, options.stock, options.allowance = args.rough_tool, args.stock, args.allowance
     options.step_down, options.stepover, options.hold = args.step_down, args.stepover, args.hold
     options.rough_feed = args.rough_feed
+    if args.workers is not None:
+        options.workers = args.workers
     options.accessibility.update(_analysis_values(args))
     options.setups.update(_setups_values(args))
     return _carve_and_write(args, args.mesh, lambda mesh, listener: carve_document(mesh, options, listener))
@@ -660,6 +662,9 @@ def parser() -> argparse.ArgumentParser:
                             "target, e.g. 2,1; each Job changes tools (T2, T3, ...)")
     add_roughing_arguments(carve)
     add_setups_arguments(carve)
+    carve.add_argument("--workers", type=COUNT, default=None, metavar="N",
+                       help="processes the finishing and rest operations are computed on, side by side "
+                            "(default: 2, 1 on a one-core machine; the programs are the same)")
     carve.set_defaults(run=cmd_carve)
     finish = sub.add_parser("finish", help="finish one open surface (a height field along --axis), 3-axis")
     finish.add_argument("surface", help="an open surface mesh (.stl, .obj, .off, .ply) or .FCStd with --object")

@@ -134,7 +134,8 @@ def carve(report: dict, out_dir: str, written: list) -> str:
         lines += tools(report["tools"])
     if report.get("roughing"):
         lines += roughing(report["roughing"])
-    lines.append("  time    " + ", ".join(f"{k[:-2]} {v:.1f} s" for k, v in report["timings_s"].items()))
+    on = f" (operations on {report['workers']} processes)" if report.get("workers", 1) > 1 else ""
+    lines.append("  time    " + ", ".join(f"{k[:-2]} {v:.1f} s" for k, v in report["timings_s"].items()) + on)
     lines += [f"  wrote {os.path.join(out_dir, name)}" for name in written]
     return "\n".join(lines)
 

@@ -353,3 +353,23 @@ def test_carve_refuses_rest_tools_it_cannot_use_before_any_work(tmp_path, tools,
     assert result.returncode == 2, result.stdout + result.stderr
     assert message in result.stderr and "Traceback" not in result.stderr
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.slow
+def test_carve_on_two_processes_writes_the_programs_of_one(tmp_path):
+    # The finishing and rest operations are computed side by side on worker processes; the
+    # programs are those of a carve in one process, line for line (but the post's own clock).
+    model = tmp_path / "tee.stl"
+    run("sample-model", "tee", model)
+    programs = {}
+    for workers in (1, 2):
+        out = tmp_path / f"out{workers}"
+        result = run("carve", model, *QUICK_CARVE, "--rest-tools", "2", "--workers", workers, "--out", out,
+                     "--max-unfinished", 10)
+        assert result.returncode == 0, result.stderr
+        report = json.loads((out / "tee-report.json").read_text())
+        assert report["workers"] == workers and report["rest_operations"] > 0
+        assert ("operations on 2 processes" in result.stdout) == (workers == 2)
+        programs[workers] = {p.name: [line for line in p.read_text().splitlines() if "Output Time" not in line]
+                             for p in sorted(out.glob("*.nc"))}
+    assert len(programs[1]) == 2 and programs[1] == programs[2]

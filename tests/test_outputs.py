@@ -102,7 +102,7 @@ def test_a_signal_stops_the_whole_run_within_seconds_and_writes_nothing(part, tm
                                                             "--out", out)],
                                stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True)
     for line in process.stderr:
-        if "Fermat finish patch 1: scallop field" in line:
+        if "Fermat finish patch 1: " in line:     # computing (here or on a worker process)
             break
     sent = time.monotonic()
     process.send_signal(number)

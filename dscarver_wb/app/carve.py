@@ -38,7 +38,7 @@ from ..core.rough.roughing import RoughSettings
 from ..core.setups.kinematics import setup_frame
 from ..results import (ResultFolder, WriteError, disk_full, folder_size, full_disk_error, nearly_full, sync_file,
                        write_text)
-from . import accessibility, cam, fermat_finish, progress, setups
+from . import accessibility, cam, fermat_finish, parallel, progress, setups
 from .rest import FIRST_REST_NUMBER, RestControllers, add_rest_operations
 from .rough import RoughControllers, add_rough_operations
 from .partmesh import mesh_to_feature
@@ -79,6 +79,7 @@ class CarveOptions:
     accessibility: dict = field(default_factory=dict)   # extra Accessibility properties
     setups: dict = field(default_factory=dict)          # extra Setups properties
     finish: dict = field(default_factory=dict)          # extra Fermat Finish properties
+    workers: int = parallel.DEFAULT_WORKERS             # processes the operations are computed on
 
     def check(self) -> None:
         """The InputError these options would fail with (the panel asks as the user types)."""
@@ -165,6 +166,7 @@ class Carving:
     part_meshing: dict | None = None   # how a B-rep part was meshed (core.geometry.cadmesh), for measure/verify
     rest: object = None         # app.rest.RestOutcome when rest tools were asked
     roughs: list = field(default_factory=list)   # the DSCarver Rough ops, one per Job, in order
+    workers: int = 1            # processes the operations were computed on (app.parallel)
 
 
 def part_meshing(options: CarveOptions) -> CadMeshing:
@@ -205,49 +207,56 @@ def carve_part(document, part, options: CarveOptions, listener=None, model: str 
     if machine.rotary:   # the decomposition asks only for tool axes the table can reach
         values["TiltLimit"] = min(values.get("TiltLimit", 90.0), machine.max_tilt())
     try:
-        started = time.perf_counter()
-        analysis = accessibility.create(document, part, BallDiameter=options.cutter_diameter,
-                                        FluteLength=options.flutes, ShankDiameter=options.shank, **values)
-        decomposition = setups.create(document, analysis, **options.setups)
-        recompute(document, [analysis, decomposition], listener)
-        timings["accessibility_s"] = sum(analysis.Proxy.result(analysis).timings.values())
-        timings["setups_s"] = time.perf_counter() - started - timings["accessibility_s"]
-        cutters = rest_cutters(options.rest_tools, analysis.Proxy.result(analysis).cutter)
-        controllers = RestControllers(document, cutters, options)
-        roughing = RoughControllers(document, rough, FIRST_REST_NUMBER + len(cutters), options) if rough else None
-
-        def more_controllers(job):
-            controllers(job)
-            if roughing is not None:
-                roughing(job)
-
-        jobs = cam.carve_jobs(document, decomposition, controller_factory(document, options),
-                              options.kinematics, machine, more_controllers=more_controllers,
-                              flat_pattern=options.flat_pattern, **options.op_values())
-        roughs = []
-        if roughing is not None:
-            roughs = add_rough_operations(decomposition, jobs, roughing, options.stock,
-                                          Kinematics=KINEMATICS.prop(options.kinematics), Machine=machine.to_json(),
-                                          Allowance=rough.allowance, StepDown=rough.step_down,
-                                          StepOver=int(round(100 * rough.stepover)), HoldRegion=rough.hold)
-        started = time.perf_counter()
-        recompute(document, roughs + [op for _, _, ops in jobs for op in ops], listener)
-        timings["toolpaths_s"] = time.perf_counter() - started
-        if roughs:
-            timings["rough_s"] = sum(float(json.loads(op.Report).get("seconds", 0.0)) for op in roughs)
-        rest = None
-        if cutters:
-            rest = add_rest_operations(document, decomposition, jobs, cutters, controllers, recompute, listener,
-                                       Kinematics=KINEMATICS.prop(options.kinematics), Machine=machine.to_json(),
-                                       **options.op_values())
-            timings["rest_s"] = rest.timings["rest_s"]
+        with parallel.workers(options.workers):
+            return _carve_part(document, part, options, listener, model, recompute, machine, values, rough, timings)
     except Exception:
         remove_added(document, before)
         if part.ViewObject is not None:
             part.ViewObject.Visibility = True
         raise
+
+
+def _carve_part(document, part, options, listener, model, recompute, machine, values, rough, timings) -> Carving:
+    """carve_part's chain, inside its workers() block."""
+    started = time.perf_counter()
+    analysis = accessibility.create(document, part, BallDiameter=options.cutter_diameter,
+                                    FluteLength=options.flutes, ShankDiameter=options.shank, **values)
+    decomposition = setups.create(document, analysis, **options.setups)
+    recompute(document, [analysis, decomposition], listener)
+    timings["accessibility_s"] = sum(analysis.Proxy.result(analysis).timings.values())
+    timings["setups_s"] = time.perf_counter() - started - timings["accessibility_s"]
+    cutters = rest_cutters(options.rest_tools, analysis.Proxy.result(analysis).cutter)
+    controllers = RestControllers(document, cutters, options)
+    roughing = RoughControllers(document, rough, FIRST_REST_NUMBER + len(cutters), options) if rough else None
+
+    def more_controllers(job):
+        controllers(job)
+        if roughing is not None:
+            roughing(job)
+
+    jobs = cam.carve_jobs(document, decomposition, controller_factory(document, options),
+                          options.kinematics, machine, more_controllers=more_controllers,
+                          flat_pattern=options.flat_pattern, **options.op_values())
+    roughs = []
+    if roughing is not None:
+        roughs = add_rough_operations(decomposition, jobs, roughing, options.stock,
+                                      Kinematics=KINEMATICS.prop(options.kinematics), Machine=machine.to_json(),
+                                      Allowance=rough.allowance, StepDown=rough.step_down,
+                                      StepOver=int(round(100 * rough.stepover)), HoldRegion=rough.hold)
+    started = time.perf_counter()
+    parallel.prefetch_operations([op for _, _, ops in jobs for op in ops])
+    recompute(document, roughs + [op for _, _, ops in jobs for op in ops], listener)
+    timings["toolpaths_s"] = time.perf_counter() - started
+    if roughs:
+        timings["rough_s"] = sum(float(json.loads(op.Report).get("seconds", 0.0)) for op in roughs)
+    rest = None
+    if cutters:
+        rest = add_rest_operations(document, decomposition, jobs, cutters, controllers, recompute, listener,
+                                   Kinematics=KINEMATICS.prop(options.kinematics), Machine=machine.to_json(),
+                                   **options.op_values())
+        timings["rest_s"] = rest.timings["rest_s"]
     return Carving(document, part, analysis, decomposition, jobs, options, model or part.Label, timings, rest=rest,
-                   roughs=roughs)
+                   roughs=roughs, workers=parallel.count())
 
 
 def remove_added(document, before: set) -> None:
@@ -558,6 +567,7 @@ def _write_staged(carving: Carving, stage: str, names: ResultNames, listener, sc
               "area_mm2": unfinished_base_area(carving),
               "inaccessible_regions": inaccessible_regions(carving),
               "timings_s": {**carving.timings, "post_s": post_time},
+              "workers": carving.workers,
               "tools": tool_table(carving),
               "programs": names.programs, "patch_list": patches}
     if carving.rest is not None:

@@ -25,7 +25,7 @@ from ..core.geometry.mesh import TriMesh, surface_area
 from ..core.program.machine import MachineDefinition, default_machine, parse_machine
 from ..core.program.motion import APPROACH_MM, CUT, RAPID, finishing_moves, tracked
 from ..core.setups.kinematics import ac_angles, program_frame, setup_frame
-from . import progress
+from . import parallel, progress
 from .camop import CamOperation, new_operation, use_work_plane
 from .feature import add_properties, failed
 from .partmesh import mesh_from_object, mesh_from_shape
@@ -295,10 +295,20 @@ class ObjectFermatFinish(CamOperation):
         """What the program's comment calls this operation."""
         return PATTERNS.find(obj.Pattern).noun.lower()
 
+    def core_call(self, obj, plan: FinishPlan, cutter) -> tuple:
+        """(function, args, kwargs) of the one core call: the path of the plan's surface."""
+        return finish_surface, (plan.surface, plan.axis, cutter, self.settings(obj, plan.M)), {"part": plan.part}
+
     def compute(self, obj, plan: FinishPlan, cutter, report):
-        """The one core call: the path of the plan's surface."""
-        return finish_surface(plan.surface, plan.axis, cutter, self.settings(obj, plan.M), part=plan.part,
-                              progress=report)
+        """The core call, or its result from a worker process (app.parallel)."""
+        return parallel.call(*self.core_call(obj, plan, cutter), report)
+
+    def prefetch_call(self, obj) -> tuple:
+        """The core call this operation's recompute will make, for app.parallel.prefetch."""
+        plan = self.plan(obj)
+        cutter = self.cutter(obj)
+        self._check_tool(obj, cutter)
+        return self.core_call(obj, plan, cutter)
 
     def _check_tool(self, obj, cutter):
         if not obj.Surface and obj.Setups is not None:

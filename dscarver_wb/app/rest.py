@@ -15,7 +15,7 @@ import numpy as np
 
 from ..core.errors import DSCarverError
 from ..core.finish.rest import RestSettings, rest_rounds
-from . import cam, rest_finish
+from . import cam, parallel, rest_finish
 from .feature import kind
 
 FIRST_REST_NUMBER = 2
@@ -68,6 +68,7 @@ def add_rest_operations(document, setups_obj, jobs: list, cutters: list, control
             job_ops.append(op)
             ops.append(op)
         if ops:
+            parallel.prefetch_operations(ops)
             try:
                 recompute(document, ops, listener)
             except DSCarverError:

@@ -68,10 +68,10 @@ class ObjectRestFinish(ObjectFermatFinish):
         return make_plan(TriMesh(V, F, f"{obj.Label} faces"), base.part, base.axis, setup.rotation,
                          setup.translation, base.a, base.c, base.kinematics, base.rotary, base.machine)
 
-    def compute(self, obj, plan, cutter, report):
+    def core_call(self, obj, plan, cutter) -> tuple:
         decomposition = obj.Setups.Proxy.result(obj.Setups)
-        return finish_rest(decomposition.accessibility.cells.mesh, self.faces(obj, decomposition), plan.axis,
-                           cutter, self.settings(obj, plan.M), plan.part, progress=report)
+        return finish_rest, (decomposition.accessibility.cells.mesh, self.faces(obj, decomposition), plan.axis,
+                             cutter, self.settings(obj, plan.M), plan.part), {}
 
     def _check_tool(self, obj, cutter):
         analysed = obj.Setups.Proxy.result(obj.Setups).accessibility.cutter
