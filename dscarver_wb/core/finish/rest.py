@@ -323,8 +323,11 @@ def _batched_pieces(mesh: TriMesh, pieces: list, axis, cutter: Cutter, settings:
     everything = np.concatenate(pieces)
     V, F = submesh(mesh.vertices, mesh.faces, everything)
     owner = np.repeat(np.arange(len(pieces)), [len(p) for p in pieces])
-    path, run_piece, face_piece, spiral = finish_pieces(TriMesh(V, F, f"{mesh.name} rest pieces"), axis, cutter,
-                                                        settings, part, queries)
+    try:
+        path, run_piece, face_piece, spiral = finish_pieces(TriMesh(V, F, f"{mesh.name} rest pieces"), axis,
+                                                            cutter, settings, part, queries)
+    except InputError:          # e.g. no interior vertex in any piece: each is tried on its own
+        return {"spiral": list(range(len(pieces)))}
     # The batch's pieces are vertex-connected: two of ours touching at a corner are one of its,
     # whose paths go with the first (the others are made, with none of their own).
     pairs = np.unique(np.column_stack([face_piece, owner]), axis=0)
