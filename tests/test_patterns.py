@@ -260,3 +260,17 @@ def test_zigzag_passes_run_exactly_along_a_turned_plates_long_side():
     turn = np.array([[np.cos(angle), -np.sin(angle), 0], [np.sin(angle), np.cos(angle), 0], [0, 0, 1]])
     d = raster_direction(rectangle.vertices @ turn.T, np.array([0.0, 0.0, 1.0]))
     assert abs(abs(d @ turn[:, 0]) - 1.0) < 1e-12
+
+
+def test_a_gouge_is_as_deep_as_the_ball_cuts_even_across_a_sharp_edge():
+    # The block x >= 0, z <= 0; a ball just above its top, cutting 2 um into its side face at the
+    # edge. A sample on the top at the edge lies 2 um inside the ball, though its normal line runs
+    # through 79 um of the ball (the old measure's gouge there).
+    centre = np.array([-(R - 0.002), 0.0, 0.01])
+    line = [np.array([centre - [0, 1, 0], centre + [0, 1, 0]])]
+    top = scallop.residual_of_runs(np.array([[0.0, 0.0, 0.0]]), np.array([[0.0, 0.0, 1.0]]), line, R, 0.02)
+    side = scallop.residual_of_runs(np.array([[0.0, 0.0, -0.0005]]), np.array([[-1.0, 0.0, 0.0]]), line, R, 0.02)
+    assert top.max_gouge == pytest.approx(R - np.linalg.norm(centre), abs=1e-7) and top.max_gouge < 0.002
+    assert side.max_gouge == pytest.approx(R - np.linalg.norm(centre - [0, 0, -0.0005]), abs=1e-7)
+    chord = centre[2] - np.sqrt(R ** 2 - centre[0] ** 2)       # along the top sample's normal
+    assert -chord > 30 * top.max_gouge

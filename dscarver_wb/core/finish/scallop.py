@@ -134,7 +134,16 @@ def residual_of_runs(points, normals, runs, radius: float, target: float, neighb
     # A ball whose centre is behind the sample's tangent plane cuts the other side of a thin wall
     # (its normal line runs through the wall): no residual, and no gouge, of this sample.
     low = np.where((disc >= 0) & (along >= 0), along - np.sqrt(np.maximum(disc, 0.0)), NO_CUT)
-    return Residual(low.min(axis=1), points, target)
+    heights = low.min(axis=1)
+    # A sample inside a ball is gouged by its distance to the ball's surface (the cut surface
+    # there, the depth of the cut), not by the ball's chord along the sample's normal: at a sharp
+    # edge, a ball cutting the neighbouring face within a micrometre would read as several.
+    gouged = np.flatnonzero(heights < 0)
+    if len(gouged):
+        dist = np.sqrt(np.einsum("ijk,ijk->ij", d[gouged], d[gouged]))
+        depth = np.where((low[gouged] < 0), radius - dist, 0.0)
+        heights[gouged] = -depth.max(axis=1)
+    return Residual(heights, points, target)
 
 
 def residual_of_tools(points, normals, sweeps, target: float) -> Residual:
