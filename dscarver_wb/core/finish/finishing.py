@@ -17,7 +17,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
@@ -31,7 +30,7 @@ from ..geometry.features import edge_distance, planar_regions, sharp_inside_edge
 from ..geometry.mesh import TriMesh, barycentric_points, edge_lengths, face_areas
 from ..geometry.remesh import clip_to_level, midpoint_split
 from ..geometry.spatial import NearestPoints, RayScene
-from ..geometry.topology import edge_table, face_adjacency
+from ..geometry.topology import edge_table, face_adjacency, face_components
 from . import chords, contourparallel, fermat, heat, isolines, links, pathrefine, zigzag
 from .cutterlocation import MOVE_TOLERANCE, CutterLocations, keep_clear, locate, lowest_lift
 from .scallop import check_scallop, flat_gap
@@ -276,7 +275,7 @@ def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSetti
     path = _located_path(surface.with_arrays(V, F), runs, gaps, fits, vertex_tree, project, axis, cutter,
                          settings, part, queries, stats, clock)
     near = queries[0]
-    entered = open_ends(path, near, R, _corridor(cutter))
+    entered = open_ends(path, near, R, retract_corridor(cutter))
     if entered is None:
         raise InputError("no run of the patch can be entered along the tool axis", surface.name,
                          "the patch lies under an overhang along its axis: choose another axis or setup")
@@ -290,7 +289,7 @@ def queries_of(part: TriMesh, queries=None) -> tuple:
     return queries or (NearestPoints(part), RayScene(part))
 
 
-def _corridor(cutter: Cutter) -> float:
+def retract_corridor(cutter: Cutter) -> float:
     """Half-width of the column a retraction's traverse must find clear."""
     return max(b.radius for b in cutter.bodies()) + RETRACT_MARGIN
 
@@ -311,7 +310,7 @@ def _located_path(surface: TriMesh, runs: list, gaps, fits, vertex_tree, project
     locations = locate(contacts, contact_normals, axis, cutter, near, scene, runs=run_ids)
     link_heights, entry_heights = [], []
     if retractions:
-        corridor = _corridor(cutter)
+        corridor = retract_corridor(cutter)
         ends = locations.run_slices()
         link_heights = [links.traverse_height(part.vertices, axis, locations.tips[a.stop - 1],
                                               locations.tips[b.start], corridor)
@@ -371,17 +370,14 @@ def finish_pieces(surface: TriMesh, axis, cutter: Cutter, settings: FinishSettin
     check_scallop(settings.scallop, R)
     axis = np.asarray(axis, dtype=np.float64)
     axis = axis / np.linalg.norm(axis)
-    _, face_piece = connected_components(_vertex_graph(len(surface.vertices), surface.faces), directed=False)
-    face_piece = face_piece[surface.faces[:, 0]]
     flat = flat_gap(R, settings.scallop)
     V, F, normals, tensors, _ = _refine_patch(surface.vertices, surface.faces, settings.edge_ratio * flat)
     clock.lap("refine")
-    count, vertex_piece = connected_components(_vertex_graph(len(V), F), directed=False)
+    pieces, refined_piece = face_components(F, len(V))
+    vertex_piece = np.zeros(len(V), np.int64)
+    vertex_piece[F.ravel()] = np.repeat(refined_piece, 3)
     # Midpoint subdivision keeps the original vertices' numbers: the pieces' labels carry over.
-    relabel = np.zeros(count, np.int64)
-    relabel[vertex_piece[surface.faces[:, 0]]] = face_piece
-    vertex_piece = relabel[vertex_piece]
-    pieces = int(face_piece.max()) + 1
+    face_piece = vertex_piece[surface.faces[:, 0]]
     table = edge_table(F)
     boundary = np.unique(table.edges[table.boundary])
     field_ = heat.scallop_field(V, F, boundary, normals, tensors, R, settings.scallop, settings.heat_iterations,
@@ -409,12 +405,6 @@ def finish_pieces(surface: TriMesh, axis, cutter: Cutter, settings: FinishSettin
                          SurfaceProjector(V, F, normals), axis, cutter, settings,
                          part if part is not None else surface, queries, stats, clock, retractions=False)
     return path, loop_piece[order], face_piece, spiral_pieces
-
-
-def _vertex_graph(n: int, F: np.ndarray) -> sp.csr_matrix:
-    """Vertices joined by the sides of the faces."""
-    sides = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
-    return sp.coo_matrix((np.ones(len(sides)), (sides[:, 0], sides[:, 1])), shape=(n, n)).tocsr()
 
 
 ALONG_AXIS_STEP = 0.1       # mm between checked ball centres of a descent or an ascent

@@ -47,7 +47,7 @@ from ..geometry.mesh import TriMesh, barycentric_points, edge_lengths, face_area
 from ..geometry.spatial import NearestPoints, RayScene
 from ..geometry.topology import face_adjacency
 from .cutterlocation import CutterLocations, locate
-from .finishing import RETRACT_MARGIN, FinishSettings, finish_pieces, finish_surface, open_ends, submesh
+from .finishing import FinishSettings, finish_pieces, finish_surface, open_ends, retract_corridor, submesh
 from .links import traverse_height
 from .scallop import flat_gap, residual_of_tools, segment_samples
 
@@ -301,7 +301,7 @@ def finish_rest(mesh: TriMesh, faces: np.ndarray, axis, cutter: Cutter, settings
         raise InputError("no piece of the rest patch holds a pass of this ball", mesh.name,
                          "give a smaller rest tool or accept the residual there")
     skipped = [k for k in range(len(pieces)) if k not in made]
-    corridor = max(b.radius for b in cutter.bodies()) + RETRACT_MARGIN
+    corridor = retract_corridor(cutter)
     link = SurfaceLink(*queries, cutter, LINK_REACH * cutter.diameter, LINK_RISE * cutter.ball_radius,
                        settings.point_spacing)
     merged = _open_ends(merge_paths(paths, part.vertices, corridor, link), queries[0], cutter.ball_radius, corridor)
