@@ -94,16 +94,16 @@ def test_flat_path_is_one_continuous_run_on_the_surface_and_its_program_points_h
     steps = np.linalg.norm(np.diff(every.contacts, axis=0), axis=1)
     assert every.cutting_runs == 1 and steps.max() <= 2.5 * FinishSettings().point_spacing
     # The program keeps a share of the points, and every point of the whole path lies within the
-    # chord tolerances of the moves between the kept ones: 5% of the scallop along the plane's
-    # normal, 25% across.
+    # chord tolerances of the moves between the kept ones: 10% of the scallop along the plane's
+    # normal (LinuxCNC's G64 P), 25% across.
     kept = result.locations.tips
     assert len(kept) < 0.6 * len(every.locations.tips)
     dense = every.locations.tips
     distance, index = cKDTree(dense).query(kept)
     assert distance.max() == 0.0 and np.all(np.diff(index) > 0)      # the same path, thinned
     offsets = np.vstack([chord_offsets(dense[a + 1:b], dense[a], dense[b]) for a, b in zip(index[:-1], index[1:])])
-    assert np.abs(offsets[:, 2]).max() <= 0.05 * SCALLOP + 1e-12
-    assert np.linalg.norm(offsets[:, :2], axis=1).max() <= 0.25 * SCALLOP + 1e-12
+    assert np.abs(offsets[:, 2]).max() <= FinishSettings().chord_share * SCALLOP + 1e-12
+    assert np.linalg.norm(offsets[:, :2], axis=1).max() <= FinishSettings().chord_side_share * SCALLOP + 1e-12
     assert np.abs(result.contacts[:, 2]).max() < 1e-9
     tips = result.locations.tips
     assert np.allclose(tips[:, 2], 0.0, atol=1e-3)          # the ball rests on the plane
@@ -205,6 +205,33 @@ def test_bad_input_is_refused_with_a_clear_message():
         finish_surface(surface, [0, 0, 0], BALL)
     with pytest.raises(InputError, match="unknown pattern"):
         FinishSettings(pattern="spiral")
+
+
+def test_a_patch_is_refined_by_whole_splits_on_the_same_surface_with_no_cracks():
+    # An edge a little over twice the target needs a 3 x 3 split (9 x the faces), not two rounds
+    # of midpoint subdivision (16 x); the refined patch is the same surface, its corners where they
+    # were, and it opens no seam between faces.
+    from dscarver_wb.core.finish.finishing import _refine_patch
+    from dscarver_wb.core.geometry.mesh import face_areas
+    from dscarver_wb.core.geometry.topology import edge_table
+
+    cap = spherical_cap(spacing=1.0)
+    longest = np.percentile(np.linalg.norm(cap.vertices[cap.faces[:, 1]] - cap.vertices[cap.faces[:, 0]], axis=1), 75)
+    V, F, normals, _, splits = _refine_patch(cap.vertices, cap.faces, longest / 2.2)
+    assert splits == 3 and len(F) == 9 * len(cap.faces)
+    assert np.allclose(V[:len(cap.vertices)], cap.vertices)
+    assert face_areas(V, F).sum() == pytest.approx(face_areas(cap.vertices, cap.faces).sum(), rel=1e-12)
+    assert len(edge_table(F).boundary) == 3 * len(edge_table(cap.faces).boundary)
+    parent = np.repeat(np.arange(len(cap.faces)), 9)
+    assert (np.einsum("ij,ij->i", face_normals(V, F), face_normals(cap.vertices, cap.faces)[parent]) > 0.999).all()
+    assert np.allclose(np.linalg.norm(normals, axis=1), 1.0)
+
+
+def test_a_patch_too_fine_for_memory_is_refused_naming_the_patch():
+    square = plate(SQUARE, spacing=1.0)
+    with pytest.raises(InputError, match="the patch would need") as refused:
+        finish_surface(square, [0, 0, 1], BALL, FinishSettings(scallop=1e-6))
+    assert square.name in str(refused.value) and "larger scallop" in str(refused.value)
 
 
 def test_the_flat_field_is_the_distance_to_the_boundary_everywhere():

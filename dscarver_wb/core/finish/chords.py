@@ -5,10 +5,14 @@ a program needs a point only where the path bends away from the straight move be
 neighbours. Per cutting run, the first and last tips are kept; between two kept tips the one
 farthest from their chord (in tolerances) is kept too if it lies beyond them, recursively. A
 deviation along the surface normal gouges or leaves material by as much, so it is held to a
-small share of the scallop target (FinishSettings.chord_share, 5%: 1 um at 0.02 mm; LinuxCNC's
-blending G64 P is 10%); one across the pass, on the surface, moves the pass sideways and changes
-the scallop by about gap / (4 R) of it (7% at 0.02 mm with a 4 mm ball), so it may be larger
-(FinishSettings.chord_side_share, 25%: 5 um, a third of a micron of scallop). Every dropped tip is
+small share of the scallop target (FinishSettings.chord_share, 10%: 2 um at 0.02 mm, what
+LinuxCNC's blending G64 P, which the programs set, may deviate anyway; where the chord would dip
+into a convex surface keep_clear below holds it to 1 um); one across the pass, on the surface,
+moves the pass sideways and changes the scallop by about gap / (4 R) of it (7% at 0.02 mm with a
+4 mm ball), so it may be larger (FinishSettings.chord_side_share, 25%: 5 um, a third of a micron
+of scallop; 50% thinned the bunny's programs to 91,350 lines from 102,104 with the same measured
+finish, but on a tilted patch of the sample tee `dscarver verify` found a thinned move 1.2 mm
+into an edge). Every dropped tip is
 then within those of the move the program makes. Locations inserted to keep a move clear of the
 part are always kept, and a thinned move that would dip into the part is split again
 (cutterlocation.keep_clear).

@@ -28,7 +28,7 @@ from ..timing import Stopwatch
 from ..geometry.curvature import principal_curvatures
 from ..geometry.features import edge_distance, planar_regions, sharp_inside_edges
 from ..geometry.mesh import TriMesh, barycentric_points, edge_lengths, face_areas
-from ..geometry.remesh import clip_to_level, midpoint_split
+from ..geometry.remesh import clip_to_level, split_into
 from ..geometry.spatial import NearestPoints, RayScene
 from ..geometry.topology import edge_table, face_adjacency, face_components
 from . import chords, contourparallel, fermat, heat, isolines, links, pathrefine, zigzag
@@ -58,7 +58,7 @@ class FinishSettings:
     edge_ratio: float = 0.4         # refined edges (3 in 4) at most this times the flat gap
     margin: float = 0.95            # gaps are shrunk by this (the authors' choice)
     point_spacing: float = 0.1      # mm between path points
-    chord_share: float = 0.05       # points dropped within this share of the scallop (along the
+    chord_share: float = 0.1        # points dropped within this share of the scallop (along the
                                     # surface normal) of the moves between the kept ones
                                     # (core.finish.chords); 0 keeps them all
     chord_side_share: float = 0.25  # ... and within this share of it across the pass
@@ -184,23 +184,25 @@ class SurfaceProjector:
         return closest, n
 
 
-def _refine_patch(V, F, edge: float):
-    """Midpoint subdivision until most edges are below `edge`, carrying normals and curvature
-    tensors computed on the unrefined patch (a refined flat facet has no curvature of its own)."""
+def _refine_patch(V, F, edge: float, name: str | None = None):
+    """Each face split n x n, n the least whole number that brings most edges (3 in 4) below
+    `edge` (so the face count grows by n^2, not by powers of 4), carrying normals and curvature
+    tensors computed on the unrefined patch (a refined flat facet has no curvature of its own).
+    Returns the refined arrays and n."""
     curvature = principal_curvatures(V, F)
     attributes = np.hstack([V, curvature.normals, curvature.tensors.reshape(-1, 9)])
     lengths = edge_lengths(V, F)
-    levels = int(max(0, np.ceil(np.log2(np.percentile(lengths, 75) / edge)))) if len(F) else 0
-    if len(F) * 4 ** levels > MAX_REFINED_FACES:
-        raise InputError(f"the patch would need {len(F) * 4 ** levels:.3g} triangles at this scallop",
-                         None, "finish smaller patches or accept a larger scallop height")
-    for _ in range(levels):
-        attributes, F = midpoint_split(attributes, F)
+    splits = int(max(1, np.ceil(np.percentile(lengths, 75) / edge))) if len(F) else 1
+    if len(F) * splits ** 2 > MAX_REFINED_FACES:
+        raise InputError(f"the patch would need {len(F) * splits ** 2:.3g} triangles at this scallop "
+                         f"(at most {MAX_REFINED_FACES:.0e})", name,
+                         "finish smaller patches (more cells) or accept a larger scallop height")
+    attributes, F = split_into(attributes, F, splits)
     V = attributes[:, :3]
     normals = attributes[:, 3:6]
     normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-300)
     tensors = attributes[:, 6:].reshape(-1, 3, 3)
-    return np.ascontiguousarray(V), F, normals, tensors, levels
+    return np.ascontiguousarray(V), F, normals, tensors, splits
 
 
 def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSettings = FinishSettings(),
@@ -229,7 +231,8 @@ def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSetti
                          "decompose the part into setups (dscarver carve) or give an open surface")
     flat = flat_gap(R, settings.scallop)
     begin("refining the patch", 0.0)
-    V, F, normals, tensors, _ = _refine_patch(surface.vertices, surface.faces, settings.edge_ratio * flat)
+    V, F, normals, tensors, _ = _refine_patch(surface.vertices, surface.faces, settings.edge_ratio * flat,
+                                              surface.name)
     lap("refine")
     project = SurfaceProjector(V, F, normals)
     vertex_tree = cKDTree(V)
@@ -350,18 +353,20 @@ def _located_path(surface: TriMesh, runs: list, gaps, fits, vertex_tree, project
 
 def finish_pieces(surface: TriMesh, axis, cutter: Cutter, settings: FinishSettings = FinishSettings(),
                   part: TriMesh | None = None, queries=None):
-    """One pass for each small piece of `surface` (a mesh of many open pieces, such as the spots a
+    """The passes of every piece of `surface` (a mesh of many open pieces, such as the spots a
     rest tool finishes), computed for all of them at once: the refinement, the iso-scallop field
-    (its matrices block-diagonal over the pieces, one factorisation), the loops and the cutter
-    locations are one call each instead of one per piece, which for pieces of a few faces costs
-    far more than the work itself. A piece whose field holds one loop (its farthest point less
-    than one and a half passes from its border) gets the loop finish_surface's field patterns
-    give it, half a pass in (along its middle when it is narrower), closed, as a run of its own;
-    the others need a spiral of their own and are left to finish_surface.
-    Returns (path, run_piece, face_piece, spiral_pieces): the path of the one-loop pieces (None
-    when there are none; no retraction heights: the caller joins its runs), the piece of each of
-    its runs (runs of a piece consecutive), the piece of each face of `surface` (its vertex-
-    connected components) and the pieces left. Only for the field patterns (fermat, contour)."""
+    (its matrices block-diagonal over the pieces, one factorisation), the one-loop pieces' level
+    curve and the cutter locations are one call each instead of one per piece, which for pieces
+    of a few faces costs far more than the work itself. A piece whose field holds one loop (its
+    farthest point less than one and a half passes from its border) gets the loop
+    finish_surface's field patterns give it, half a pass in (along its middle when it is
+    narrower), closed, as a run of its own; a piece with more gets the pattern's runs on its own
+    part of the field (one Fermat spiral, or contour rings), as finish_surface would make them.
+    Returns (path, run_piece, run_passes, face_piece, left_pieces): the path (None when no piece
+    holds a pass; no retraction heights: the caller joins its runs), the piece of each of its
+    runs (runs of a piece consecutive) and the passes each run makes, the piece of each face of
+    `surface` (its vertex-connected components) and the pieces whose pattern failed (for
+    finish_surface to try, or to report). Only for the field patterns (fermat, contour)."""
     if settings.pattern not in ("fermat", "contour"):
         raise InputError(f"pieces are batched only in the field patterns, not '{settings.pattern}'", surface.name,
                          "finish each piece with finish_surface")
@@ -371,12 +376,13 @@ def finish_pieces(surface: TriMesh, axis, cutter: Cutter, settings: FinishSettin
     axis = np.asarray(axis, dtype=np.float64)
     axis = axis / np.linalg.norm(axis)
     flat = flat_gap(R, settings.scallop)
-    V, F, normals, tensors, _ = _refine_patch(surface.vertices, surface.faces, settings.edge_ratio * flat)
+    V, F, normals, tensors, _ = _refine_patch(surface.vertices, surface.faces, settings.edge_ratio * flat,
+                                              surface.name)
     clock.lap("refine")
     pieces, refined_piece = face_components(F, len(V))
     vertex_piece = np.zeros(len(V), np.int64)
     vertex_piece[F.ravel()] = np.repeat(refined_piece, 3)
-    # Midpoint subdivision keeps the original vertices' numbers: the pieces' labels carry over.
+    # The refinement keeps the original vertices' numbers: the pieces' labels carry over.
     face_piece = vertex_piece[surface.faces[:, 0]]
     table = edge_table(F)
     boundary = np.unique(table.edges[table.boundary])
@@ -394,17 +400,53 @@ def finish_pieces(surface: TriMesh, axis, cutter: Cutter, settings: FinishSettin
     loops = [loop for loop in isolines.level_curves(V, F, scaled, np.array([1.0])) if loop.closed]
     loop_piece = np.array([vertex_piece[loop.below[0]] for loop in loops], dtype=np.int64)
     order = np.argsort(loop_piece, kind="stable")
-    clock.lap("loops")
-    spiral_pieces = np.flatnonzero(passes >= 2)
-    if not len(loops):
-        return None, np.zeros(0, np.int64), face_piece, spiral_pieces
     runs = [np.vstack([loops[k].points, loops[k].points[:1]]) for k in order]
-    stats = dict(loops=len(loops), chains=len(loops), branches=0, refine_iterations=0, widest=np.nan,
-                 narrowest=np.nan, passes=len(loops), links=0)
+    run_piece, run_passes = list(loop_piece[order]), [1] * len(runs)
+    clock.lap("loops")
+    left = []
+    by_piece = np.argsort(refined_piece, kind="stable")
+    faces_of = np.split(by_piece, np.cumsum(np.bincount(refined_piece, minlength=pieces))[:-1])
+    for piece in np.flatnonzero(passes >= 2):
+        try:
+            piece_runs, made = _piece_runs(V, F[faces_of[piece]], normals, field_, settings, flat)
+        except InputError:      # its loops make no pattern: finish_surface says why
+            left.append(int(piece))
+            continue
+        runs += piece_runs
+        run_piece += [int(piece)] * len(piece_runs)
+        run_passes += made
+    clock.lap("fermat spiral" if settings.pattern == "fermat" else "contour passes")
+    if not runs:
+        return None, np.zeros(0, np.int64), np.zeros(0, np.int64), face_piece, left
+    stats = dict(loops=int(sum(run_passes)), chains=len(runs), branches=0, refine_iterations=0, widest=np.nan,
+                 narrowest=np.nan, passes=int(sum(run_passes)), links=0)
     path = _located_path(surface.with_arrays(V, F), runs, field_.gap, field_.fits, cKDTree(V),
                          SurfaceProjector(V, F, normals), axis, cutter, settings,
                          part if part is not None else surface, queries, stats, clock, retractions=False)
-    return path, loop_piece[order], face_piece, spiral_pieces
+    return path, np.array(run_piece, np.int64), np.array(run_passes, np.int64), face_piece, left
+
+
+def _piece_runs(V, F, normals, field_, settings: FinishSettings, flat: float) -> tuple[list, list]:
+    """The pattern's runs on one piece (faces F of the batch's V) from its part of the batch's
+    field, and the passes of each: finish_surface's loops and pattern on them."""
+    used, local = np.unique(F, return_inverse=True)
+    V, F = V[used], local.reshape(-1, 3)
+    field_ = replace(field_, phi=field_.phi[used], gap=field_.gap[used], fits=field_.fits[used],
+                     curvature=field_.curvature[used])
+    step = field_.flat_gap
+    offset = 0.5 * step
+    count = int(np.floor((field_.phi.max() - offset) / step)) + 1
+    loops = isolines.isolines(V, F, field_.phi, offset, step, count)
+    if not loops:
+        raise InputError("the piece is too small for a pass", None, "use a smaller cutter")
+    project = SurfaceProjector(V, F, normals[used])
+    if settings.pattern == "contour":
+        rings = contourparallel.contours(loops, F, field_.phi, offset, step, count, project, flat)
+        return rings.runs, [1] * len(rings.runs)
+    stats = {}
+    run = _fermat_run(V, F, field_, loops, offset, step, count, project, cKDTree(V), settings, stats,
+                      lambda stage: None, lambda stage, fraction: None)
+    return [run], [int(stats["passes"])]
 
 
 ALONG_AXIS_STEP = 0.1       # mm between checked ball centres of a descent or an ascent

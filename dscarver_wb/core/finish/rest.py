@@ -268,8 +268,8 @@ def finish_rest(mesh: TriMesh, faces: np.ndarray, axis, cutter: Cutter, settings
     along `axis` with `cutter`, the pieces in a nearest-next order joined into one FinishingPath by
     feed moves over the part where they are close (SurfaceLink), else by retractions; each run
     entered at feed from the rim of the part around it. In the field patterns the pieces one
-    loop finishes (most of them: spots of a few faces) are made together (finishing.finish_pieces),
-    the others by core.finishing one by one; in the zigzag every piece on its own.
+    loop finishes (most of them: spots of a few faces) and those a spiral does are made together
+    (finishing.finish_pieces); in the zigzag every piece on its own, by core.finishing.
     A piece too small for a pass is skipped and counted (FinishingPath.timings["skipped_pieces"],
     its area in ["skipped_area_mm2"])."""
     pieces = _pieces(face_adjacency(mesh.faces), np.asarray(faces))
@@ -315,24 +315,23 @@ SMALL_PIECE_GAPS = 12.0     # rest pieces under this many flat gaps squared are 
 
 def _batched_pieces(mesh: TriMesh, pieces: list, axis, cutter: Cutter, settings: FinishSettings, part: TriMesh,
                     queries) -> dict:
-    """finish_pieces over the pieces: {piece: its FinishingPaths} for the one-loop pieces (one
-    per run, as merge_paths joins them: the batch's totals, its refined surface and its lifted
-    and unmachinable areas, on the first of them only), and under "spiral" the pieces that need
-    a spiral of their own."""
+    """finish_pieces over the pieces: {piece: its FinishingPaths} (one per run, as merge_paths
+    joins them: the batch's totals, its refined surface and its lifted and unmachinable areas, on
+    the first of them only), and under "spiral" the pieces left to finish_surface."""
     made = {}
     everything = np.concatenate(pieces)
     V, F = submesh(mesh.vertices, mesh.faces, everything)
     owner = np.repeat(np.arange(len(pieces)), [len(p) for p in pieces])
     try:
-        path, run_piece, face_piece, spiral = finish_pieces(TriMesh(V, F, f"{mesh.name} rest pieces"), axis,
-                                                            cutter, settings, part, queries)
+        path, run_piece, run_passes, face_piece, left = finish_pieces(
+            TriMesh(V, F, f"{mesh.name} rest pieces"), axis, cutter, settings, part, queries)
     except InputError:          # e.g. no interior vertex in any piece: each is tried on its own
         return {"spiral": list(range(len(pieces)))}
     # The batch's pieces are vertex-connected: two of ours touching at a corner are one of its,
     # whose paths go with the first (the others are made, with none of their own).
     pairs = np.unique(np.column_stack([face_piece, owner]), axis=0)
     ours = np.split(pairs[:, 1], np.flatnonzero(np.diff(pairs[:, 0])) + 1)
-    made["spiral"] = sorted(int(k) for piece in spiral for k in ours[piece])
+    made["spiral"] = sorted(int(k) for piece in left for k in ours[piece])
     if path is None:
         return made
     for piece in np.unique(run_piece):
@@ -340,15 +339,15 @@ def _batched_pieces(mesh: TriMesh, pieces: list, axis, cutter: Cutter, settings:
             made[int(k)] = []
     slices = path.locations.run_slices()
     empty = TriMesh(np.zeros((0, 3)), np.zeros((0, 3), np.int64), path.surface.name)
-    for n, (s, piece) in enumerate(zip(slices, run_piece)):
+    for n, (s, piece, count) in enumerate(zip(slices, run_piece, run_passes)):
         keep = np.zeros(path.locations.count, bool)
         keep[s] = True
         one = path.keeping(keep)
         if n:
             one = replace(one, surface=empty, unmachinable_area=0.0, lifted_length=0.0, lifted_area=0.0,
-                          loops=1, chains=1, passes=1, timings={})
+                          loops=int(count), chains=1, passes=int(count), timings={})
         else:
-            one = replace(one, loops=1, chains=1, passes=1)
+            one = replace(one, loops=int(count), chains=1, passes=int(count))
         made.setdefault(int(ours[piece][0]), []).append(one)
     return made
 

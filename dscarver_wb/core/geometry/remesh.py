@@ -50,6 +50,53 @@ def midpoint_split(V, F):
     return V, F
 
 
+def split_into(V, F, n: int):
+    """Each triangle split into n x n by dividing every side into n equal parts: the face count
+    grows by n^2 for any whole n (midpoint subdivision only by powers of 4, so a pass gap a little
+    below an edge's half costs 16 x the faces where 9 x suffices). The side points are shared by
+    the two faces of a side, the original vertices keep their numbers, and the faces of input face
+    f are n^2 consecutive ones from f n^2; V may carry more columns than a position (normals,
+    tensors), all interpolated linearly as midpoint subdivision does."""
+    n = int(n)
+    if n <= 1 or not len(F):
+        return V, F
+    m, faces = len(V), len(F)
+    sides = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [0, 2]]])     # a-b, b-c, a-c
+    unique, inverse = np.unique(np.sort(sides, axis=1), axis=0, return_inverse=True)
+    side_of = inverse.reshape(3, -1).T
+    t = np.arange(1, n) / n
+    lo, hi = V[unique[:, 0]], V[unique[:, 1]]
+    on_sides = (lo[:, None, :] + t[None, :, None] * (hi - lo)[:, None, :]).reshape(-1, V.shape[1])
+    # Grid point (i, j) of a face (a, b, c) is a + i/n (b - a) + j/n (c - a).
+    index = np.full((faces, n + 1, n + 1), -1, np.int64)
+    index[:, 0, 0], index[:, n, 0], index[:, 0, n] = F[:, 0], F[:, 1], F[:, 2]
+
+    def side_points(k, start, steps):
+        """The n - 1 inner points of side k of every face, in order from corner `start`."""
+        first_is_low = F[:, start] == unique[side_of[:, k], 0]
+        along = np.where(first_is_low[:, None], steps[None, :], n - steps[None, :])
+        return m + side_of[:, k, None] * (n - 1) + along - 1
+
+    steps = np.arange(1, n)
+    index[:, steps, 0] = side_points(0, 0, steps)                      # a -> b
+    index[:, 0, steps] = side_points(2, 0, steps)                      # a -> c
+    index[:, n - steps, steps] = side_points(1, 1, steps)              # b -> c
+    i, j = np.nonzero(np.add.outer(np.arange(n + 1), np.arange(n + 1)) < n)
+    inner = (i > 0) & (j > 0)
+    i, j = i[inner], j[inner]
+    a, b, c = (V[F[:, k]] for k in range(3))
+    weights_b, weights_c = i / n, j / n
+    interior = (a[:, None, :] + weights_b[None, :, None] * (b - a)[:, None, :]
+                + weights_c[None, :, None] * (c - a)[:, None, :]).reshape(-1, V.shape[1])
+    index[:, i, j] = m + len(on_sides) + np.arange(faces * len(i)).reshape(faces, len(i))
+    up_i, up_j = np.nonzero(np.add.outer(np.arange(n), np.arange(n)) <= n - 1)
+    down_i, down_j = np.nonzero(np.add.outer(np.arange(n), np.arange(n)) <= n - 2)
+    up = np.stack([index[:, up_i, up_j], index[:, up_i + 1, up_j], index[:, up_i, up_j + 1]], axis=2)
+    down = np.stack([index[:, down_i + 1, down_j], index[:, down_i + 1, down_j + 1],
+                     index[:, down_i, down_j + 1]], axis=2)
+    return np.vstack([V, on_sides, interior]), np.concatenate([up, down], axis=1).reshape(-1, 3)
+
+
 def subdivide(mesh: TriMesh, levels: int) -> Refinement:
     """`levels` rounds of midpoint subdivision (each multiplies the face count by four)."""
     V, F = mesh.vertices, mesh.faces
