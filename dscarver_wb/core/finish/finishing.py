@@ -253,24 +253,7 @@ def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSetti
                                     progress=lambda f: begin("scallop field", 0.1 + 0.25 * f))
         gaps, fits = field_.gap, field_.fits
         lap("scallop field")
-        step = field_.flat_gap
-        offset = 0.5 * step
-        count = int(np.floor((field_.phi.max() - offset) / step)) + 1
-        if count <= 0:                       # narrower than one pass: one loop along the middle
-            offset, count = 0.5 * field_.phi.max(), 1
-        loops = isolines.isolines(V, F, field_.phi, offset, step, count)
-        if not loops:
-            raise InputError("the patch is too small for a pass", surface.name,
-                             "merge it with a neighbour or use a smaller cutter")
-        if settings.pattern == "contour":
-            begin("contour passes", 0.35)
-            rings = contourparallel.contours(loops, F, field_.phi, offset, step, count, project, flat)
-            runs = rings.runs
-            stats.update(passes=rings.loops, links=rings.links, loops=rings.loops)
-            lap("contour passes")
-        else:
-            runs = [_fermat_run(V, F, field_, loops, offset, step, count, project, vertex_tree,
-                                settings, stats, lap, begin)]
+        runs = _field_runs(V, F, field_, project, vertex_tree, settings, flat, stats, lap, begin, surface.name)
 
     begin("cutter locations", 0.8)
     part = part if part is not None else surface
@@ -426,27 +409,39 @@ def finish_pieces(surface: TriMesh, axis, cutter: Cutter, settings: FinishSettin
     return path, np.array(run_piece, np.int64), np.array(run_passes, np.int64), face_piece, left
 
 
+def _field_runs(V, F, field_, project, vertex_tree, settings: FinishSettings, flat: float, stats: dict, lap,
+                begin, name: str | None) -> list:
+    """The field pattern's runs on a patch: its field's isolines half a pass in from the border and
+    a pass apart (one along the middle of a patch narrower than a pass), made one Fermat spiral or
+    contour rings; `stats` takes the pattern's counts."""
+    step = field_.flat_gap
+    offset = 0.5 * step
+    count = int(np.floor((field_.phi.max() - offset) / step)) + 1
+    if count <= 0:                       # narrower than one pass: one loop along the middle
+        offset, count = 0.5 * field_.phi.max(), 1
+    loops = isolines.isolines(V, F, field_.phi, offset, step, count)
+    if not loops:
+        raise InputError("the patch is too small for a pass", name, "merge it with a neighbour or use a smaller cutter")
+    if settings.pattern == "contour":
+        begin("contour passes", 0.35)
+        rings = contourparallel.contours(loops, F, field_.phi, offset, step, count, project, flat)
+        stats.update(passes=rings.loops, links=rings.links, loops=rings.loops)
+        lap("contour passes")
+        return rings.runs
+    return [_fermat_run(V, F, field_, loops, offset, step, count, project, vertex_tree, settings, stats, lap, begin)]
+
+
 def _piece_runs(V, F, normals, field_, settings: FinishSettings, flat: float) -> tuple[list, list]:
     """The pattern's runs on one piece (faces F of the batch's V) from its part of the batch's
-    field, and the passes of each: finish_surface's loops and pattern on them."""
+    field, and the passes of each."""
     used, local = np.unique(F, return_inverse=True)
     V, F = V[used], local.reshape(-1, 3)
     field_ = replace(field_, phi=field_.phi[used], gap=field_.gap[used], fits=field_.fits[used],
                      curvature=field_.curvature[used])
-    step = field_.flat_gap
-    offset = 0.5 * step
-    count = int(np.floor((field_.phi.max() - offset) / step)) + 1
-    loops = isolines.isolines(V, F, field_.phi, offset, step, count)
-    if not loops:
-        raise InputError("the piece is too small for a pass", None, "use a smaller cutter")
-    project = SurfaceProjector(V, F, normals[used])
-    if settings.pattern == "contour":
-        rings = contourparallel.contours(loops, F, field_.phi, offset, step, count, project, flat)
-        return rings.runs, [1] * len(rings.runs)
     stats = {}
-    run = _fermat_run(V, F, field_, loops, offset, step, count, project, cKDTree(V), settings, stats,
-                      lambda stage: None, lambda stage, fraction: None)
-    return [run], [int(stats["passes"])]
+    runs = _field_runs(V, F, field_, SurfaceProjector(V, F, normals[used]), cKDTree(V), settings, flat, stats,
+                       lambda stage: None, lambda stage, fraction: None, None)
+    return runs, [1] * len(runs) if settings.pattern == "contour" else [int(stats["passes"])]
 
 
 ALONG_AXIS_STEP = 0.1       # mm between checked ball centres of a descent or an ascent
