@@ -111,6 +111,24 @@ def test_a_plunge_too_deep_is_a_gouge_of_that_depth_at_its_place_and_line():
     assert summary["failures"][0].startswith("gouge 0.0") and "line" in summary["failures"][0]
 
 
+def test_a_flank_pass_within_the_tolerance_of_a_side_is_no_gouge_of_the_edge_above_it():
+    # The ball runs down the cube's side 4 um into it, its top above the top edge: the blades of
+    # the top face beside the edge run straight down just under the side, and the ball crosses
+    # them 0.6 mm below the top. A gouge is as deep as the cut lies under the surface: 4 um.
+    cube = block((0, 0, 0), (6, 6, 4), "cube")
+    text = "\n".join(["G21 G90", "M6 T1", "G0 Z30", "G0 X7.996 Y-3", "G0 Z3", "G1 Z1.5 F250", "G1 Y9 F500",
+                      "G0 Z30", "M2"])
+    result = simulate({"Setup1": text}, part=cube, stock=box_stock(cube, 1.0), sample_spacing=0.02)
+    summary = result.summary()
+    assert summary["ok"] and summary["gouge"]["max_mm"] == pytest.approx(0.004, abs=2e-4)
+    points, heights = result.remaining.points, result.remaining.heights
+    side = (points[:, 0] > 6 - 1e-9) & (points[:, 1] > 1) & (points[:, 1] < 5) & (abs(points[:, 2] - 3.5) < 0.05)
+    assert heights[side].min() == pytest.approx(-0.004, abs=2e-4)
+    # ... and the top face's blades at the edge were cut (they would read 0.6 mm along the blade).
+    edge = (points[:, 2] > 4 - 1e-9) & (points[:, 0] > 6 - 0.004) & (points[:, 1] > 1) & (points[:, 1] < 5)
+    assert edge.any() and (heights[edge] < 0).any()
+
+
 def test_a_rapid_through_the_stock_is_reported_with_its_line():
     text = raster(before=["G0 X10 Y10", "G0 Z10.5", "G0 X14", "G0 Z30"])
     summary = simulate({"Setup1": text}).summary()

@@ -9,13 +9,12 @@ small share of the scallop target (FinishSettings.chord_share, 10%: 2 um at 0.02
 LinuxCNC's blending G64 P, which the programs set, may deviate anyway; where the chord would dip
 into a convex surface keep_clear below holds it to 1 um); one across the pass, on the surface,
 moves the pass sideways and changes the scallop by about gap / (4 R) of it (7% at 0.02 mm with a
-4 mm ball), so it may be larger (FinishSettings.chord_side_share, 25%: 5 um, a third of a micron
-of scallop; 50% thinned the bunny's programs to 91,350 lines from 102,104 with the same measured
-finish, but on a tilted patch of the sample tee `dscarver verify` found a thinned move 1.2 mm
-into an edge). Every dropped tip is
-then within those of the move the program makes. Locations inserted to keep a move clear of the
-part are always kept, and a thinned move that would dip into the part is split again
-(cutterlocation.keep_clear).
+4 mm ball), so it may be larger (FinishSettings.chord_side_share, 50%: 10 um, under a micron of
+scallop; the bunny's programs 91,350 lines instead of 102,104 at 25%, the same measured finish).
+Every dropped tip is then within those of the move the program makes. Locations inserted to keep
+a move clear of the part are always kept, a thinned move that would dip into the part is split
+again, and a dropped location whose pose on the thinned move would put the shank or holder into
+the part is kept (cutterlocation.keep_clear).
 """
 
 from __future__ import annotations

@@ -65,21 +65,24 @@ def _to_contact(surface: NearestPoints, centres: np.ndarray, axis: np.ndarray, r
                 escape: float, only_up: bool = False) -> np.ndarray:
     """Move centres along `axis` until they are R from the part (Newton steps on the distance)."""
     c = centres.copy()
+    d = np.empty(len(c))
+    moving = np.arange(len(c))      # a centre within the tolerance stays where it is: not asked again
     for _ in range(ROUNDS):
-        d, nearest, _ = surface.nearest(c)
-        error = radius - d                       # > 0: too close (gouging)
+        d[moving], nearest, _ = surface.nearest(c[moving])
+        error = radius - d[moving]               # > 0: too close (gouging)
         if only_up:
             error = np.maximum(error, 0.0)
         active = np.abs(error) > CONTACT_TOLERANCE
         if not active.any():
             break
-        away = (c - nearest) / np.maximum(d, 1e-12)[:, None]
+        moving, nearest, error = moving[active], nearest[active], error[active]
+        away = (c[moving] - nearest) / np.maximum(d[moving], 1e-12)[:, None]
         rate = np.clip(away @ axis, 0.2, 1.0)     # how fast distance grows moving along the axis
-        step = np.where(active, error / rate, 0.0)
         # Never drop by more than the gap to the surface allows in one step.
-        step = np.maximum(step, -0.5 * radius)
-        c = c + step[:, None] * axis
-    d, _, _ = surface.nearest(c)
+        step = np.maximum(error / rate, -0.5 * radius)
+        c[moving] += step[:, None] * axis
+    else:
+        d[moving] = surface.nearest(c[moving])[0]
     short = radius - d > CONTACT_TOLERANCE
     if short.any():                              # guaranteed exit: climb until clear
         for _ in range(40):
@@ -137,13 +140,12 @@ def locate(contacts: np.ndarray, normals: np.ndarray, axis, cutter: Cutter, surf
     axis = axis / np.linalg.norm(axis)
     R = cutter.ball_radius
     ideal = contacts + R * normals
-    probe = CutterProbe(scene, cutter, clearance)
-    e1, e2 = (f[0] for f in perpendicular_frames(axis[None, :]))
-    lo, hi = surface.mesh.vertices.min(axis=0), surface.mesh.vertices.max(axis=0)
-    escape = float(np.linalg.norm(hi - lo)) + 2 * R   # a lift past the whole part always frees
+    free = bodies_free(scene, cutter, axis, clearance)
+    escape = surface.diagonal + 2 * R   # a lift past the whole part always frees
     centres = _to_contact(surface, ideal, axis, R, escape)
-    lifted = _lift_free(probe, centres, axis, e1, e2, R, escape)
-    _clear_balls(surface, centres, axis, R, escape)
+    blocked = _lift_free(free, centres, axis, escape)
+    _clear_balls(surface, centres, axis, R, escape, blocked)     # the others stand where _to_contact cleared them
+    lifted = len(blocked)
     inserted = np.zeros(len(centres), dtype=bool)
     ideal_all = ideal
     # Moves between locations (after any lift): each straight move is sampled at most
@@ -170,7 +172,7 @@ def locate(contacts: np.ndarray, normals: np.ndarray, axis, cutter: Cutter, surf
             np.maximum.at(raise_by, low, height[high] - height[low] + CONTACT_TOLERANCE)
             moved = np.flatnonzero(raise_by > 0)
             raised = centres[moved] + raise_by[moved, None] * axis
-            lifted += _lift_free(probe, raised, axis, e1, e2, R, escape)
+            lifted += len(_lift_free(free, raised, axis, escape))
             _clear_balls(surface, raised, axis, R, escape)
             centres[moved] = raised
             dirty = _next_to(moved, runs)
@@ -182,8 +184,9 @@ def locate(contacts: np.ndarray, normals: np.ndarray, axis, cutter: Cutter, surf
         pick = np.flatnonzero(cut & (depth == worst[owner]))
         pick = pick[np.unique(owner[pick], return_index=True)[1]]
         fixed = _to_contact(surface, samples[pick], axis, R, escape, only_up=True)
-        lifted += _lift_free(probe, fixed, axis, e1, e2, R, escape)
-        _clear_balls(surface, fixed, axis, R, escape)
+        blocked = _lift_free(free, fixed, axis, escape)
+        _clear_balls(surface, fixed, axis, R, escape, blocked)
+        lifted += len(blocked)
         move, fraction = owner[pick], t[pick][:, None]
         ideal_cut = (1 - fraction) * ideal_all[move] + fraction * ideal_all[move + 1]
         centres = np.insert(centres, move + 1, fixed, axis=0)
@@ -197,13 +200,30 @@ def locate(contacts: np.ndarray, normals: np.ndarray, axis, cutter: Cutter, surf
     return CutterLocations(centres, centres - R * axis, lift, inserted, lifted, margin, runs)
 
 
-def keep_clear(locations: CutterLocations, keep: np.ndarray, surface: NearestPoints, radius: float):
+def keep_clear(locations: CutterLocations, keep: np.ndarray, surface: NearestPoints, radius: float, free=None):
     """(keep, clearance) for thinning a path to the locations where `keep` holds: a kept move
     that would cut in by more than half MOVE_TOLERANCE (half what a move of the full path may:
     thinning must not deepen the path's gouge) gets back the dropped location in its middle,
-    round after round, down to the full path's checked moves; and the smallest clearance of the
-    kept moves."""
-    keep = keep.copy()
+    round after round, down to the full path's checked moves; with `free` (bodies_free), a
+    dropped location whose pose moved onto the kept move (its nearest point there) puts the
+    shank or holder into the part is kept too (each location was freed where it was, not on the
+    chord); and the smallest clearance of the kept moves."""
+    keep = _ball_clear(locations, keep.copy(), surface, radius)
+    while free is not None:
+        blocked = _bodies_blocked(locations, keep, free)
+        if not len(blocked):
+            break
+        keep[blocked] = True
+        keep = _ball_clear(locations, keep, surface, radius)
+    centres, runs = locations.centres, locations.runs
+    kept = centres[keep]
+    inside = np.flatnonzero(runs[keep][:-1] == runs[keep][1:])
+    samples = np.vstack([kept, segment_samples(kept[inside], kept[inside + 1], MOVE_SAMPLE, centred=True)[2]])
+    return keep, float((surface.nearest(samples)[0] - radius).min()) if len(samples) else 0.0
+
+
+def _ball_clear(locations: CutterLocations, keep: np.ndarray, surface: NearestPoints, radius: float) -> np.ndarray:
+    """keep_clear's ball check (in place on `keep`, returned)."""
     centres, runs = locations.centres, locations.runs
     index = np.flatnonzero(keep)
     pieces = (runs[index[:-1]] == runs[index[1:]]) & (np.diff(index) > 1)
@@ -216,10 +236,23 @@ def keep_clear(locations: CutterLocations, keep: np.ndarray, surface: NearestPoi
         a, b = np.r_[a[bad], middle], np.r_[middle, b[bad]]
         pieces = b - a > 1
         a, b = a[pieces], b[pieces]
-    kept = centres[keep]
-    inside = np.flatnonzero(runs[keep][:-1] == runs[keep][1:])
-    samples = np.vstack([kept, segment_samples(kept[inside], kept[inside + 1], MOVE_SAMPLE, centred=True)[2]])
-    return keep, float((surface.nearest(samples)[0] - radius).min()) if len(samples) else 0.0
+    return keep
+
+
+def _bodies_blocked(locations: CutterLocations, keep: np.ndarray, free) -> np.ndarray:
+    """The dropped locations whose poses on their kept moves are not `free`. (Every run's ends
+    are kept, so each dropped location lies between two kept ones of its run.)"""
+    dropped = np.flatnonzero(~keep)
+    if not len(dropped):
+        return dropped
+    kept = np.flatnonzero(keep)
+    after = np.searchsorted(kept, dropped)
+    a, b = kept[after - 1], kept[after]
+    centres = locations.centres
+    chord = centres[b] - centres[a]
+    length2 = np.maximum(np.einsum("ij,ij->i", chord, chord), 1e-300)
+    t = np.clip(np.einsum("ij,ij->i", centres[dropped] - centres[a], chord) / length2, 0.0, 1.0)
+    return dropped[~free(centres[a] + t[:, None] * chord)]
 
 
 def _next_to(points: np.ndarray, runs: np.ndarray) -> np.ndarray:
@@ -229,12 +262,13 @@ def _next_to(points: np.ndarray, runs: np.ndarray) -> np.ndarray:
     return moves[runs[moves] == runs[moves + 1]]
 
 
-def _clear_balls(surface, centres, axis, radius, escape) -> None:
-    """A lift along the axis can carry the ball into an overhang: such centres go clear of the
-    whole part (in place)."""
-    if len(centres):
-        short = radius - surface.nearest(centres)[0] > CONTACT_TOLERANCE
-        _climb(surface, centres, np.flatnonzero(short), axis, radius, escape)
+def _clear_balls(surface, centres, axis, radius, escape, index=None) -> None:
+    """A lift along the axis can carry the ball into an overhang: such centres (of `index`, all
+    by default) go clear of the whole part (in place)."""
+    index = np.arange(len(centres)) if index is None else np.asarray(index)
+    if len(index):
+        short = radius - surface.nearest(centres[index])[0] > CONTACT_TOLERANCE
+        _climb(surface, centres, index[short], axis, radius, escape)
 
 
 def _move_samples(centres: np.ndarray, moves: np.ndarray | None = None):
@@ -246,24 +280,29 @@ def _move_samples(centres: np.ndarray, moves: np.ndarray | None = None):
     return moves[owner], t, points
 
 
-def _lift_free(probe, centres, axis, e1, e2, radius, escape) -> int:
-    """Lift (in place) the centres whose shank or holder would touch the part to about the lowest
-    height along the axis where they are free; returns how many were lifted."""
-    shape = centres.shape
-    axes, f1, f2 = (np.broadcast_to(v, shape) for v in (axis, e1, e2))
-    blocked = np.flatnonzero(~_free(probe, centres, axes, f1, f2, radius))
+def _lift_free(free, centres, axis, escape) -> np.ndarray:
+    """Lift (in place) the centres where the shank or holder would touch the part (not `free`)
+    to about the lowest height along the axis where they are free; returns which were lifted."""
+    blocked = np.flatnonzero(~free(centres))
     if len(blocked):
-        lowest_lift(centres, blocked, axis, escape,
-                     lambda points: _free(probe, points, np.broadcast_to(axis, points.shape),
-                                          np.broadcast_to(e1, points.shape),
-                                          np.broadcast_to(e2, points.shape), radius))
-    return len(blocked)
+        lowest_lift(centres, blocked, axis, escape, free)
+    return blocked
 
 
-def _free(probe: CutterProbe, centres, axes, e1, e2, radius) -> np.ndarray:
-    """The bodies above the ball meet nothing; rays start just above the ball's equator so that
-    the contact itself does not count."""
-    if not len(centres):
-        return np.zeros(0, dtype=bool)
-    return probe.free(np.ascontiguousarray(centres), np.ascontiguousarray(axes),
-                      np.ascontiguousarray(e1), np.ascontiguousarray(e2))
+def bodies_free(scene: RayScene, cutter: Cutter, axis, clearance: float = 0.02):
+    """centres -> (n,) bool: the cutter's bodies above the ball, along `axis`, meet nothing with
+    the ball centred there (rays from just above the ball's equator, so that the contact itself
+    does not count)."""
+    probe = CutterProbe(scene, cutter, clearance)
+    axis = np.asarray(axis, dtype=np.float64)
+    if np.linalg.norm(axis) != 1.0:
+        axis = axis / np.linalg.norm(axis)
+    e1, e2 = (f[0] for f in perpendicular_frames(axis[None, :]))
+
+    def free(centres):
+        if not len(centres):
+            return np.zeros(0, dtype=bool)
+        shape = np.shape(centres)
+        return probe.free(np.ascontiguousarray(centres), *(np.ascontiguousarray(np.broadcast_to(v, shape))
+                                                           for v in (axis, e1, e2)))
+    return free

@@ -32,7 +32,7 @@ from ..geometry.remesh import clip_to_level, split_into
 from ..geometry.spatial import NearestPoints, RayScene
 from ..geometry.topology import edge_table, face_adjacency, face_components
 from . import chords, contourparallel, fermat, heat, isolines, links, pathrefine, zigzag
-from .cutterlocation import MOVE_TOLERANCE, CutterLocations, keep_clear, locate, lowest_lift
+from .cutterlocation import MOVE_TOLERANCE, CutterLocations, bodies_free, keep_clear, locate, lowest_lift
 from .scallop import check_scallop, flat_gap
 
 RETRACT_MARGIN = 1.0    # mm beside the cutter's widest body a retraction's traverse must clear
@@ -61,7 +61,7 @@ class FinishSettings:
     chord_share: float = 0.1        # points dropped within this share of the scallop (along the
                                     # surface normal) of the moves between the kept ones
                                     # (core.finish.chords); 0 keeps them all
-    chord_side_share: float = 0.25  # ... and within this share of it across the pass
+    chord_side_share: float = 0.5   # ... and within this share of it across the pass
     raster_direction: tuple | None = None   # zigzag passes along this direction (part frame,
                                     # projected across the tool axis); None: across the narrowest width
     zigzag_stepover: str = "scallop"  # scallop: plane steps that hold the target on the whole patch;
@@ -83,7 +83,7 @@ class FinishSettings:
             raise InputError("the point spacing must be positive", None, "give e.g. 0.1 mm")
         if not (0 <= self.chord_share < 0.5 and 0 <= self.chord_side_share < 1):
             raise InputError("the chord shares must lie in [0, 0.5) and [0, 1)", None,
-                             "keep 0.05 and 0.25 (of the scallop)")
+                             "keep 0.1 and 0.5 (of the scallop)")
 
 
 @dataclass
@@ -320,7 +320,7 @@ def _located_path(surface: TriMesh, runs: list, gaps, fits, vertex_tree, project
     normals_all[~locations.inserted] = contact_normals      # inserted locations are kept anyway
     keep = chords.kept_locations(locations.tips, normals_all, locations.runs, locations.inserted,
                                  settings.chord_share * settings.scallop, settings.chord_side_share * settings.scallop)
-    keep, clearance = keep_clear(locations, keep, near, R)
+    keep, clearance = keep_clear(locations, keep, near, R, bodies_free(scene, cutter, axis))
     clock.timings["total"] = clock.total
     flat = flat_gap(R, settings.scallop)
     return FinishingPath(np.asarray(axis, float), contacts, contact_normals, locations, surface,
@@ -507,8 +507,7 @@ def _entry_heights(near: NearestPoints, locations: CutterLocations, ends, axis, 
     if not ends:
         return []
     centres = np.array([locations.centres[s.start] for s in ends])
-    lo, hi = near.mesh.vertices.min(axis=0), near.mesh.vertices.max(axis=0)
-    escape = float(np.linalg.norm(hi - lo)) + 2 * radius
+    escape = near.diagonal + 2 * radius
     lowest_lift(centres, np.arange(len(centres)), axis, escape,
                 lambda points: near.nearest(points)[0] >= radius + RAPID_CLEARANCE)
     return [float(h) for h in (centres - radius * axis) @ axis]

@@ -266,7 +266,7 @@ def finish_rest(mesh: TriMesh, faces: np.ndarray, axis, cutter: Cutter, settings
                 part: TriMesh, progress=None):
     """The rest path of a patch (faces of the cell mesh `mesh`): each edge-connected piece finished
     along `axis` with `cutter`, the pieces in a nearest-next order joined into one FinishingPath by
-    feed moves over the part where they are close (SurfaceLink), else by retractions; each run
+    feed moves over the part where they are close (surface_links), else by retractions; each run
     entered at feed from the rim of the part around it. In the field patterns the pieces one
     loop finishes (most of them: spots of a few faces) and those a spiral does are made together
     (finishing.finish_pieces); in the zigzag every piece on its own, by core.finishing.
@@ -302,9 +302,9 @@ def finish_rest(mesh: TriMesh, faces: np.ndarray, axis, cutter: Cutter, settings
                          "give a smaller rest tool or accept the residual there")
     skipped = [k for k in range(len(pieces)) if k not in made]
     corridor = retract_corridor(cutter)
-    link = SurfaceLink(*queries, cutter, LINK_REACH * cutter.diameter, LINK_RISE * cutter.ball_radius,
-                       settings.point_spacing)
-    merged = _open_ends(merge_paths(paths, part.vertices, corridor, link), queries[0], cutter.ball_radius, corridor)
+    joins = surface_links(paths, *queries, cutter, LINK_REACH * cutter.diameter, LINK_RISE * cutter.ball_radius,
+                          settings.point_spacing)
+    merged = _open_ends(merge_paths(paths, part.vertices, corridor, joins), queries[0], cutter.ball_radius, corridor)
     merged.timings.update(skipped_pieces=len(skipped),
                           skipped_area_mm2=float(sum(areas[pieces[k]].sum() for k in skipped)))
     return merged
@@ -383,11 +383,11 @@ def _nearest_order(points: list) -> list:
     return order
 
 
-def merge_paths(paths: list, part_vertices: np.ndarray, corridor: float, link=None):
-    """One FinishingPath of several along the same axis, run after run: where `link(a, b)` gives
-    cutter locations from path a's last location to b's first (a feed move on the surface) the
-    two runs become one, otherwise a retraction goes between them (its height from
-    core.links.traverse_height)."""
+def merge_paths(paths: list, part_vertices: np.ndarray, corridor: float, joins=None):
+    """One FinishingPath of several along the same axis, run after run: where `joins[n]` holds
+    cutter locations from path n's last location to path n + 1's first (a feed move on the
+    surface, surface_links) the two runs become one, otherwise a retraction goes between them
+    (its height from core.links.traverse_height)."""
     first = paths[0]
     if len(paths) == 1:
         return first
@@ -398,7 +398,7 @@ def merge_paths(paths: list, part_vertices: np.ndarray, corridor: float, link=No
         joined = None
         if n:
             a = paths[n - 1]
-            joined = link(a, p) if link is not None else None
+            joined = joins[n - 1] if joins is not None else None
             if joined is None:
                 link_heights.append(traverse_height(part_vertices, first.axis, a.locations.tips[-1], L.tips[0],
                                                     corridor))
@@ -440,41 +440,50 @@ def merge_paths(paths: list, part_vertices: np.ndarray, corridor: float, link=No
                    timings=timings)
 
 
-class SurfaceLink:
-    """A feed move over the part from the end of one rest piece to the start of the next, when
-    they are at most `reach` apart: the chord between the two contacts pulled onto the part, its
-    cutter locations checked like the runs' (against the whole part, shank and holder freed); it
-    is refused where the ball would have to rise more than `rise` above the surface (over a ridge
-    a retraction is better) or meet a face turned from the axis."""
-
-    def __init__(self, near: NearestPoints, scene: RayScene, cutter: Cutter, reach: float, rise: float,
-                 spacing: float = 0.1):
-        self.near, self.scene, self.cutter = near, scene, cutter
-        self.reach, self.rise, self.spacing = reach, rise, spacing
-        self.normals = face_normals(near.mesh.vertices, near.mesh.faces)
-
-    def __call__(self, a, b):
-        start, end = a.contacts[-1], b.contacts[0]
+def surface_links(paths: list, near: NearestPoints, scene: RayScene, cutter: Cutter, reach: float, rise: float,
+                  spacing: float = 0.1) -> list:
+    """Per two consecutive paths (along one axis) a feed move over the part from the end of the
+    first to the start of the second, or None: when their contacts are at most `reach` apart,
+    the chord between them pulled onto the part, its cutter locations checked like the runs'
+    (against the whole part, shank and holder freed, all links in one call, each its own run).
+    A link is refused where the ball would have to rise more than `rise` above the surface (over
+    a ridge a retraction is better) or meet a face turned from the axis."""
+    joins = [None] * max(0, len(paths) - 1)
+    chords, owner = [], []
+    for n in range(len(joins)):
+        start, end = paths[n].contacts[-1], paths[n + 1].contacts[0]
         length = float(np.linalg.norm(end - start))
-        if not 0 < length <= self.reach:
-            return None
-        count = int(np.ceil(length / self.spacing))
-        chord = start + np.linspace(0.0, 1.0, count + 1)[1:-1, None] * (end - start)
-        if not len(chord):
-            return None
-        _, closest, face = self.near.nearest(chord)
-        normals = self.normals[face]
-        if not (normals @ a.axis > FACING).all():
-            return None
-        located = locate(closest, normals, a.axis, self.cutter, self.near, self.scene)
-        if (located.lift > self.rise).any():
-            return None
-        # The moves onto the link and off it, from and to the runs' own locations.
-        ends = np.array([[a.locations.centres[-1], located.centres[0]], [located.centres[-1], b.locations.centres[0]]])
-        samples = segment_samples(ends[:, 0], ends[:, 1], 0.02)[2]
-        if (self.near.nearest(samples)[0] < self.cutter.ball_radius - 2e-3).any():
-            return None
-        return located
+        if 0 < length <= reach:
+            chord = start + np.linspace(0.0, 1.0, int(np.ceil(length / spacing)) + 1)[1:-1, None] * (end - start)
+            chords.append(chord)
+            owner.append(np.full(len(chord), n))
+    if not chords:
+        return joins
+    axis = paths[0].axis
+    owner = np.concatenate(owner)
+    _, closest, face = near.nearest(np.vstack(chords))
+    normals = face_normals(near.mesh.vertices, near.mesh.faces[face])
+    turned = np.unique(owner[~(normals @ axis > FACING)])
+    keep = ~np.isin(owner, turned)
+    if not keep.any():
+        return joins
+    located = locate(closest[keep], normals[keep], axis, cutter, near, scene, runs=owner[keep])
+    high = np.unique(located.runs[located.lift > rise])
+    links = [int(n) for n in np.unique(located.runs) if n not in set(high.tolist())]
+    if not links:
+        return joins
+    # The moves onto each link and off it, from and to the runs' own locations.
+    first = {int(n): int(i) for n, i in zip(*np.unique(located.runs, return_index=True))}
+    last = {int(n): int(i) for n, i in zip(*np.unique(located.runs[::-1], return_index=True))}
+    count = located.count
+    starts = np.vstack([[paths[n].locations.centres[-1], located.centres[count - 1 - last[n]]] for n in links])
+    ends = np.vstack([[located.centres[first[n]], paths[n + 1].locations.centres[0]] for n in links])
+    move, _, samples = segment_samples(starts, ends, 0.02)
+    gouging = np.unique(move[near.nearest(samples)[0] < cutter.ball_radius - 2e-3] // 2)
+    for k, n in enumerate(links):
+        if k not in gouging:
+            joins[n] = located.subset(located.runs == n)
+    return joins
 
 
 def _pieces(adjacency: sp.csr_matrix, faces: np.ndarray) -> list[np.ndarray]:

@@ -126,9 +126,22 @@ def residual_of_runs(points, normals, runs, radius: float, target: float, neighb
     tree = cKDTree(swept)
     k = min(neighbours, len(swept))
     # The balls that matter are those nearest the ball that would touch the point exactly.
-    _, index = tree.query(points + radius * normals, k=k)
-    index = index.reshape(len(points), k)
-    d = swept[index] - points[:, None, :]
+    # (In chunks: a million samples' neighbourhoods at once would take half a gigabyte.)
+    heights = np.empty(len(points))
+    for start in range(0, len(points), RESIDUAL_CHUNK):
+        part = slice(start, start + RESIDUAL_CHUNK)
+        _, index = tree.query(points[part] + radius * normals[part], k=k, workers=-1)
+        heights[part] = _lowest_cut(swept[index.reshape(-1, k)], points[part], normals[part], radius)
+    return Residual(heights, points, target)
+
+
+RESIDUAL_CHUNK = 65536
+
+
+def _lowest_cut(balls: np.ndarray, points: np.ndarray, normals: np.ndarray, radius: float) -> np.ndarray:
+    """Per sample the residual under its candidate balls (samples, k, 3): how far along its normal the
+    lowest of them leaves material, NO_CUT where none reaches, minus the depth where one cuts in."""
+    d = balls - points[:, None, :]
     along = np.einsum("ijk,ik->ij", d, normals)
     disc = radius ** 2 - np.einsum("ijk,ijk->ij", d, d) + along ** 2
     # A ball whose centre is behind the sample's tangent plane cuts the other side of a thin wall
@@ -143,7 +156,7 @@ def residual_of_runs(points, normals, runs, radius: float, target: float, neighb
         dist = np.sqrt(np.einsum("ijk,ijk->ij", d[gouged], d[gouged]))
         depth = np.where((low[gouged] < 0), radius - dist, 0.0)
         heights[gouged] = -depth.max(axis=1)
-    return Residual(heights, points, target)
+    return heights
 
 
 def residual_of_tools(points, normals, sweeps, target: float) -> Residual:

@@ -77,6 +77,7 @@ class NearestPoints:
         self._faces = np.ascontiguousarray(mesh.faces, dtype=np.int32)
         self._tree = igl.AABB_f64_3()
         self._tree.init(mesh.vertices, self._faces)
+        self.diagonal = float(np.linalg.norm(np.ptp(mesh.vertices, axis=0))) if len(mesh.vertices) else 0.0
 
     def nearest(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(distance, closest point, face of the closest point) for each point."""

@@ -21,7 +21,9 @@ Out: the stock after each setup and what a machinist checks before the first cut
   per s^2 with s a sixth of the pass gap on a flat at the target (0.094 mm for 0.02 mm with a
   4 mm ball), from the cutter radius inside the part out to the stock's surface. Every cutter
   position, every FINE_STEP of every move, cuts the blades it crosses back to where it enters
-  them; what stands above the surface is the remaining material there, a negative length a gouge.
+  them; what stands above the surface is the remaining material there, a negative length a gouge,
+  as deep as the cut point lies under the part's surface (at a sharp edge one face's blade runs
+  just under the other face, which the cutter finishing that face brushes).
   The candidates per blade are the positions nearest the corner centre that would touch the
   sample (for a ball end its centre p + R n, as core.finish.scallop does).
 - Findings: gouges deeper than the tolerance (grouped into places: where, how deep, which line),
@@ -607,4 +609,13 @@ def _blades(part: TriMesh, stock_shape: StockShape, fine: list, tools: dict, tar
     if len(tall) and stock is not None:
         tops[tall] = np.minimum(tops[tall], material_along(stock, points[tall], normals[tall], radius + 1.0,
                                                            tops[tall]))
+    # A cut's depth is how far its deepest point lies under the part's surface, not along the
+    # blade: at a sharp edge the blade of one face runs just under the other, which a cutter
+    # finishing that face within a micron would otherwise cut along a millimetre of it.
+    cut_in = np.flatnonzero(tops < 0)
+    if len(cut_in):
+        from ..geometry.spatial import NearestPoints
+
+        under = NearestPoints(part).nearest(points[cut_in] + tops[cut_in, None] * normals[cut_in])[0]
+        tops[cut_in] = -np.minimum(-tops[cut_in], under)
     return Residual(tops, points, target), normals, place, move, uncovered, spacing
