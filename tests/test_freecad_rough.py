@@ -19,6 +19,8 @@ import numpy as np
 from dscarver_wb.app.carve import CarveOptions, carve_document, write_outputs
 from dscarver_wb.app.feature import kind
 from dscarver_wb.core.geometry.mesh import scaled_to
+from dscarver_wb.core.geometry.spatial import NearestPoints
+from dscarver_wb.core.rough.roughing import slab_mesh
 from dscarver_wb.core.samples.models import blob
 from dscarver_wb.core.verify import gcode
 from dscarver_wb.core.verify.simulation import VerifySettings, sheet_tools, verify
@@ -31,9 +33,9 @@ class TestRoughingFromTheStock(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         cls.mesh, cls.folder = scaled_to(blob(3), 30.0), tempfile.mkdtemp()
-        # No holding slab: on this small part the first setup's finishing reaches down to where the
-        # default slab stands (the decomposition does not know the fixture yet; README).
-        cls.options = CarveOptions(scallop=0.1, rough_tool=4.0, step_down=2.0, hold="none", **QUICK)
+        # The default holding slab: on this small part the first setup's finishing reaches down to
+        # where it stands (the decomposition does not know the fixture), and keeps clear of it.
+        cls.options = CarveOptions(scallop=0.1, rough_tool=4.0, step_down=2.0, **QUICK)
         cls.options.cutter_diameter = 3.0
         cls.carving = carve_document(cls.mesh, cls.options)
         cls.out = os.path.join(cls.folder, "result")
@@ -89,10 +91,30 @@ class TestRoughingFromTheStock(unittest.TestCase):
         self.assertEqual(self.sheet["stock"]["spec"], "box:3")
         self.assertEqual(len(self.sheet["stock"]["faces"]), 12)
         first = self.sheet["setups"][0]["roughing"][0]
-        self.assertEqual(first["holding"]["face"], "none")
+        self.assertEqual(first["holding"]["face"], "bottom")
+        self.assertTrue(first["holding"]["kept"])
         self.assertGreater(first["removed_mm3"], 0.0)
         self.assertLess(first["air_share"], 0.25)
         self.assertTrue(any(r["kind"] == "rough" for r in self.report["tools"]))
+
+    def test_the_finishing_keeps_clear_of_the_holding_slab_while_it_stands(self):
+        for (_, job, ops), setup in zip(self.carving.jobs, self.sheet["setups"]):
+            kept = setup["roughing"][0]["holding"]["kept"]
+            for op in ops:
+                if kind(op) not in ("FermatFinish", "RestFinish"):
+                    continue
+                self.assertEqual(bool(op.HoldingSlab), kept, op.Label)
+                if not kept:
+                    continue
+                slab = slab_mesh(json.loads(op.HoldingSlab))
+                # The slab is the bottom 1.5 mm of the block as the first setup clamps it.
+                heights = slab.vertices @ np.asarray(self.sheet["setups"][0]["fixture"]["rotation"])[2]
+                self.assertAlmostEqual(float(np.ptp(heights)), 1.5, places=6)
+                # Every ball centre of the path stays a radius from the slab, its shank above.
+                centres = op.Proxy.path.locations.centres
+                radius = op.Proxy.cutter(op).ball_radius
+                self.assertGreaterEqual(float(NearestPoints(slab).nearest(centres)[0].min()), radius - 1e-3)
+                self.assertFalse(NearestPoints(slab).inside(centres).any())
 
     def test_verify_from_the_sheets_stock_finds_no_collision_and_no_gouge(self):
         programs = {s["program"]: gcode.parse(open(os.path.join(self.out, s["program"])).read())

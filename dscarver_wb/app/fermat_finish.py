@@ -24,6 +24,7 @@ from ..core.finish.finishing import FinishSettings, finish_surface, flat_patch_d
 from ..core.geometry.mesh import TriMesh, surface_area
 from ..core.program.machine import MachineDefinition, default_machine, parse_machine
 from ..core.program.motion import APPROACH_MM, CUT, RAPID, finishing_moves, tracked
+from ..core.rough.roughing import slab_mesh, with_slab
 from ..core.setups.kinematics import ac_angles, program_frame, setup_frame
 from . import parallel, progress
 from .camop import CamOperation, new_operation, use_work_plane
@@ -72,6 +73,9 @@ INPUTS = [
     ("App::PropertyLength", "StockAllowance", "Finish",
      "Stock still standing on the part (the roughing's allowance): shank and holder are kept this far from "
      "the part", 0.0),
+    ("App::PropertyString", "HoldingSlab", "Finish",
+     "The stock's holding slab while this setup stands on it (the roughing's HoldRegion: its 8 "
+     "corners, model mm, JSON): the cutter keeps clear of it as of the part; empty: none", ""),
     ("App::PropertyString", "Machine", "Machine",
      "The machine the program is for (a dscarver-machine/1 definition, JSON): output mode, pivot, "
      "travel limits, safe height; empty: the generic machine of Kinematics", ""),
@@ -297,7 +301,20 @@ class ObjectFermatFinish(CamOperation):
 
     def core_call(self, obj, plan: FinishPlan, cutter) -> tuple:
         """(function, args, kwargs) of the one core call: the path of the plan's surface."""
-        return finish_surface, (plan.surface, plan.axis, cutter, self.settings(obj, plan.M)), {"part": plan.part}
+        return finish_surface, (plan.surface, plan.axis, cutter, self.settings(obj, plan.M)), \
+            {"part": self.obstacles(obj, plan)}
+
+    def obstacles(self, obj, plan: FinishPlan) -> TriMesh:
+        """What the cutter must not touch: the part, and the holding slab where it stands."""
+        text = getattr(obj, "HoldingSlab", "")
+        if not text:
+            return plan.part
+        try:
+            slab = slab_mesh(json.loads(text))
+        except (ValueError, TypeError):
+            raise InputError("HoldingSlab is not the 8 corners of a slab (JSON, model mm)", obj.Label,
+                             "clear it, or carve again with the holding region") from None
+        return with_slab(plan.part, slab)
 
     def compute(self, obj, plan: FinishPlan, cutter, report):
         """The core call, or its result from a worker process (app.parallel)."""

@@ -64,7 +64,8 @@ def add_rest_operations(document, setups_obj, jobs: list, cutters: list, control
             source = finished[patch.key]
             op = rest_finish.create(job, controllers.of(job, number), setups_obj, patch.key + 1,
                                     patch.faces, name=f"{plan.name}Rest{number}Patch{patch.key + 1}",
-                                    FlipA=source.FlipA, CTurns=source.CTurns, **op_values)
+                                    FlipA=source.FlipA, CTurns=source.CTurns,
+                                    HoldingSlab=source.HoldingSlab, **op_values)
             job_ops.append(op)
             ops.append(op)
         if ops:

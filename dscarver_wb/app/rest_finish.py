@@ -71,7 +71,7 @@ class ObjectRestFinish(ObjectFermatFinish):
     def core_call(self, obj, plan, cutter) -> tuple:
         decomposition = obj.Setups.Proxy.result(obj.Setups)
         return finish_rest, (decomposition.accessibility.cells.mesh, self.faces(obj, decomposition), plan.axis,
-                             cutter, self.settings(obj, plan.M), plan.part), {}
+                             cutter, self.settings(obj, plan.M), self.obstacles(obj, plan)), {}
 
     def _check_tool(self, obj, cutter):
         analysed = obj.Setups.Proxy.result(obj.Setups).accessibility.cutter

@@ -23,7 +23,7 @@ from ..core.choices import KINEMATICS
 from ..core.errors import DSCarverError, InputError
 from ..core.geometry.meshio import read_mesh
 from ..core.program.motion import PLUNGE, RAPID, tracked
-from ..core.rough.roughing import RoughSettings, copy_stock, keeps_hold, rough_setup, stock_corners
+from ..core.rough.roughing import RoughSettings, copy_stock, hold_mesh, keeps_hold, rough_setup, stock_corners
 from ..core.verify.stock import framed_stock, make_stock
 from . import cam, progress
 from .feature import add_properties, failed, kind
@@ -316,10 +316,14 @@ def add_rough_operations(setups_obj, jobs: list, controllers: RoughControllers, 
     one before leaves; the holding region kept up to the last Job whose frame clamps on it. The
     first finishing op of each Job no longer writes the header. Returns the ops in order."""
     keep = keeps_hold([plan.rotation for plan, _, _ in jobs])
-    made, previous = [], None
+    made, previous, slab = [], None, ""
     for (plan, job, ops), keep_hold in zip(jobs, keep):
         op = create(job, controllers.made[job.Name], setups_obj, plan.name, previous, name=f"{plan.name}Rough",
                     Stock=stock, KeepHold=keep_hold, **values)
+        if previous is None:        # the slab as the first setup clamps the stock
+            frame = op.Proxy.frame(op)[1]
+            mesh = hold_mesh(op.Proxy.stock_shape(op), op.HoldRegion, frame.rotation, frame.translation)
+            slab = json.dumps(mesh.vertices.tolist()) if mesh is not None else ""
         made.append(op)
         previous = op
         axes = []
@@ -327,6 +331,7 @@ def add_rough_operations(setups_obj, jobs: list, controllers: RoughControllers, 
             if kind(finishing) != "FermatFinish":
                 continue
             finishing.FirstInProgram = False
+            finishing.HoldingSlab = slab if keep_hold else ""
             finish_plan = finishing.Proxy.plan(finishing)
             axis = np.asarray(finish_plan.axis, float)
             if not finish_plan.rotary or abs(float(finish_plan.a)) < TILTED_DEG or any(float(np.dot(axis, other)) > np.cos(np.radians(TILTED_DEG)) for other in axes):

@@ -14,7 +14,8 @@ Per setup (its frame: vertical +Z, the part as clamped), with a flat or bull-nos
 3. The stock is carried: the moves, sampled every half dexel spacing, are cut from the
    tri-dexel stock (core.verify.stock, the simulation `dscarver verify` runs), which the next
    setup's bands are read from: setup k clears only what setups 1..k-1 left. Per move the
-   removed volume tells the share of the cutting feed spent in air.
+   removed volume tells the share of the cutting feed spent in air; a rapid that removes
+   any (a sliver a wall's clearing left, within its tolerance) is fed instead.
 
 Holding region: a slab of the stock (its bottom face by default, a stated height, model
 coordinates) that clamps the part. It is kept out of the roughing of every setup up to the last
@@ -87,10 +88,12 @@ class RoughSettings:
 
     @property
     def standing(self) -> float:
-        """The most stock a wall keeps after roughing: the allowance, the keep-out's raster pad
-        (0.75 h), the column the part's envelope is widened by (h) and the half diagonal between
-        columns (0.71 h); what the finishing's shank and holder are kept clear of."""
-        return self.allowance + 2.5 * self.raster
+        """The most stock that stands on the part after roughing, where the end mill reaches: the
+        allowance, the keep-out's raster pad (0.75 h), the column the part's envelope is widened
+        by (h) and the half diagonal between columns (0.71 h), and on a slope the terrace between
+        two levels (half a step with the step-up pass); what the finishing's shank and holder are
+        kept clear of. (A crease narrower than the end mill keeps more.)"""
+        return self.allowance + 2.5 * self.raster + (0.5 if self.step_up else 1.0) * self.step_down
 
     @property
     def shank(self) -> float:
@@ -116,18 +119,20 @@ def parse_hold(text: str) -> tuple:
     return (face, height)
 
 
-def stock_corners(stock: Stock) -> np.ndarray:
-    """Points spanning the stock's shape (a mesh's vertices, else its box corners), model mm."""
-    shape = stock.shape
+def stock_corners(stock) -> np.ndarray:
+    """Points spanning the stock's shape (a Stock's or a StockShape: a mesh's vertices, else its
+    box corners), model mm."""
+    shape = getattr(stock, "shape", stock)
     if shape.mesh is not None:
         return shape.mesh.vertices
     return np.array([[x, y, z] for x in (shape.low[0], shape.high[0]) for y in (shape.low[1], shape.high[1])
                      for z in (shape.low[2], shape.high[2])])
 
 
-def hold_mesh(stock: Stock, hold: str, rotation, translation) -> TriMesh | None:
-    """The holding slab of `stock` (model coordinates), None for `none`: the bottom HEIGHT mm of
-    the stock as clamped in the frame (rotation, translation) of the first setup."""
+def hold_mesh(stock, hold: str, rotation, translation) -> TriMesh | None:
+    """The holding slab of `stock` (a Stock or its StockShape; model coordinates), None for
+    `none`: the bottom HEIGHT mm of the stock as clamped in the frame (rotation, translation) of
+    the first setup."""
     face, height = parse_hold(hold)
     if face == "none":
         return None
@@ -137,6 +142,21 @@ def hold_mesh(stock: Stock, hold: str, rotation, translation) -> TriMesh | None:
     high[2] = min(high[2], low[2] + height)
     slab = box_mesh(low, high)
     return TriMesh((slab.vertices - translation) @ rotation, slab.faces, "holding region")
+
+
+def slab_mesh(corners) -> TriMesh:
+    """The holding slab from its 8 corners (hold_mesh's vertices, in their order), model mm."""
+    return TriMesh(np.asarray(corners, float).reshape(8, 3), box_mesh(np.zeros(3), np.ones(3)).faces,
+                   "holding region")
+
+
+def with_slab(part: TriMesh, slab: TriMesh | None) -> TriMesh:
+    """What a finishing cutter must keep clear of in a setup that stands on the holding slab:
+    the part and the slab (one mesh of both, the part's faces first)."""
+    if slab is None:
+        return part
+    return TriMesh(np.vstack([part.vertices, slab.vertices]),
+                   np.vstack([part.faces, slab.faces + len(part.vertices)]), f"{part.name} and its holding slab")
 
 
 def clamps(rotation: np.ndarray, reference: np.ndarray) -> bool:
@@ -353,8 +373,9 @@ def rough_setup(part: TriMesh, stock: Stock, rotation, translation, settings: Ro
 @dataclass(frozen=True)
 class Carried:
     """What a setup's roughing did to the stock: the volume it removed, the length of its cutting
-    moves and entries and the part of it in air (no material removed on the move), what rapids
-    removed (none, when all is well), the length of the links over cleared ground."""
+    moves and entries and the part of it in air (no material removed on the move), what the
+    planned rapids met (slivers at most, when all is well; those rapids are fed instead), the
+    length of the links over cleared ground."""
     removed_mm3: float
     feed_length_mm: float
     air_length_mm: float
@@ -398,8 +419,10 @@ def carry(stock: Stock, path: RoughPath, step: float = CARRY_STEP, since: int = 
     module doc, step 3. The tool is simulated up to 2 mm above the band it cuts (everything
     higher was cleared by the levels before), so the stock carried is never less than what is
     there: at worst the next setup cuts a little air, it never meets material it does not know of."""
+    whole = path
+    moves = tracked(path.moves)[since:] if since else path.moves
     if since:
-        path = replace(path, moves=tracked(path.moves)[since:])
+        path = replace(path, moves=moves)
     tips, axes, owner, kinds, L = positions(path, min(step, path.tool.radius / 4.0))
     if not len(tips):
         return Carried(0.0, 0.0, 0.0, 0.0, 0.0)
@@ -409,6 +432,11 @@ def carry(stock: Stock, path: RoughPath, step: float = CARRY_STEP, since: int = 
         got = cut(stock, tips, axes, np.zeros_like(tips), owner, len(L), tool, pool)
     removed = got["volume"]
     kinds = np.array(kinds)
+    # A rapid through material the stock still holds (a sliver a wall's clearing left, thinner
+    # than its tolerance) is fed instead (in `whole`'s moves): it cuts at the cutting feed.
+    placed = [since + i for i, m in enumerate(tracked(moves)) if None not in (m.x, m.y, m.z)]
+    for j in np.flatnonzero((kinds == RAPID) & (removed > 1e-9)):
+        whole.moves[placed[j + 1]] = replace(whole.moves[placed[j + 1]], kind=LINK)
     cutting = (kinds == CUT) | (kinds == PLUNGE)
     air = cutting & (removed <= 1e-9)
     return Carried(float(removed.sum()), float(L[cutting].sum()), float(L[air].sum()),
