@@ -15,6 +15,7 @@ of a thin wall). Negative values are gouges (the ball reaches below the design s
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -126,16 +127,27 @@ def residual_of_runs(points, normals, runs, radius: float, target: float, neighb
     tree = cKDTree(swept)
     k = min(neighbours, len(swept))
     # The balls that matter are those nearest the ball that would touch the point exactly.
-    # (In chunks: a million samples' neighbourhoods at once would take half a gigabyte.)
+    # In chunks (a million samples' neighbourhoods at once would take half a gigabyte), on both
+    # cores: the tree's queries and numpy's loops let go of the GIL.
     heights = np.empty(len(points))
-    for start in range(0, len(points), RESIDUAL_CHUNK):
+
+    def chunk(start):
         part = slice(start, start + RESIDUAL_CHUNK)
-        _, index = tree.query(points[part] + radius * normals[part], k=k, workers=-1)
+        _, index = tree.query(points[part] + radius * normals[part], k=k)
         heights[part] = _lowest_cut(swept[index.reshape(-1, k)], points[part], normals[part], radius)
+
+    starts = range(0, len(points), RESIDUAL_CHUNK)
+    if len(starts) > 1:
+        with ThreadPoolExecutor(RESIDUAL_THREADS) as pool:
+            list(pool.map(chunk, starts))
+    else:
+        for start in starts:
+            chunk(start)
     return Residual(heights, points, target)
 
 
 RESIDUAL_CHUNK = 65536
+RESIDUAL_THREADS = 2
 
 
 def _lowest_cut(balls: np.ndarray, points: np.ndarray, normals: np.ndarray, radius: float) -> np.ndarray:
