@@ -62,11 +62,12 @@ def test_each_pattern_meets_the_target_on_a_plate_with_a_hole(holed_plate, patte
 
 
 def test_zigzag_passes_lie_in_planes_through_the_axis_at_the_flat_step(holed_plate):
-    _, paths = holed_plate
-    path = paths["zigzag"]
-    # The plate's narrowest width is along y: passes run along x, one plane per y level (a
-    # straight pass keeps few points within the chord tolerance: its ends and around the hole).
-    planes = planes_of(path.contacts, 1, least=1)
+    surface, _ = holed_plate
+    # Every path point (no thinning: a thinned pass may leave its plane by the chord tolerance
+    # across, 25 um here, where it meets the link at its end).
+    path = finish_surface(surface, [0, 0, 1], BALL, FinishSettings(scallop=SCALLOP, pattern="zigzag", chord_share=0.0))
+    # The plate's narrowest width is along y: passes run along x, one plane per y level.
+    planes = planes_of(path.contacts, 1)
     step, flat = np.diff(planes), 0.95 * scallop.flat_gap(R, SCALLOP)
     # Full steps from the first plane; the last one, half a step inside the far edge, closer.
     # (Points are read to 1 um: a plane of a few points is known to about that.)
