@@ -468,19 +468,17 @@ def surface_links(paths: list, near: NearestPoints, scene: RayScene, cutter: Cut
     if not keep.any():
         return joins
     located = locate(closest[keep], normals[keep], axis, cutter, near, scene, runs=owner[keep])
-    high = np.unique(located.runs[located.lift > rise])
-    links = [int(n) for n in np.unique(located.runs) if n not in set(high.tolist())]
-    if not links:
+    # Each link is one run of `located`; it stays where the ball need not rise more than `rise`.
+    slices = [r for r in located.run_slices() if not (located.lift[r] > rise).any()]
+    if not slices:
         return joins
     # The moves onto each link and off it, from and to the runs' own locations.
-    first = {int(n): int(i) for n, i in zip(*np.unique(located.runs, return_index=True))}
-    last = {int(n): int(i) for n, i in zip(*np.unique(located.runs[::-1], return_index=True))}
-    count = located.count
-    starts = np.vstack([[paths[n].locations.centres[-1], located.centres[count - 1 - last[n]]] for n in links])
-    ends = np.vstack([[located.centres[first[n]], paths[n + 1].locations.centres[0]] for n in links])
+    links = [int(located.runs[r.start]) for r in slices]
+    starts = np.vstack([[paths[n].locations.centres[-1], located.centres[r.stop - 1]] for n, r in zip(links, slices)])
+    ends = np.vstack([[located.centres[r.start], paths[n + 1].locations.centres[0]] for n, r in zip(links, slices)])
     move, _, samples = segment_samples(starts, ends, 0.02)
-    gouging = np.unique(move[near.nearest(samples)[0] < cutter.ball_radius - 2e-3] // 2)
-    for k, n in enumerate(links):
+    gouging = set((move[near.nearest(samples)[0] < cutter.ball_radius - 2e-3] // 2).tolist())
+    for k, (n, r) in enumerate(zip(links, slices)):
         if k not in gouging:
             joins[n] = located.subset(located.runs == n)
     return joins
