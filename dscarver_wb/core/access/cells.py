@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import heapq
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sp
@@ -21,7 +22,8 @@ from scipy.spatial import cKDTree
 from ..errors import InputError
 from ..geometry import topology
 from ..geometry.features import planar_regions
-from ..geometry.mesh import TriMesh, barycentric_points, edge_lengths, face_areas, face_centroids, face_normals
+from ..geometry.mesh import TriMesh, barycentric_points, edge_lengths, face_areas, face_centroids, face_normals, \
+    vertex_normals
 from ..geometry.remesh import levels_for, split_long_edges, subdivide
 
 CANDIDATES_PER_SAMPLE = 5
@@ -53,6 +55,16 @@ class SurfaceCells:
     @property
     def count(self) -> int:
         return len(self.cell_area)
+
+    @cached_property
+    def site_normals(self) -> np.ndarray:
+        """Smooth unit normals at the sites (vertex normals interpolated), steadier than facet
+        normals for curvature across cell boundaries; computed once, asked for by every stage."""
+        V, F = self.mesh.vertices, self.mesh.faces
+        n = np.einsum("ij,ijk->ik", self.samples.bary, vertex_normals(V, F)[F[self.samples.faces]])
+        n = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+        n.flags.writeable = False       # shared by every caller
+        return n
 
     def cell_faces(self, cell: int) -> np.ndarray:
         return np.flatnonzero(self.face_cell == cell)

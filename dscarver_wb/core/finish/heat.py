@@ -24,7 +24,7 @@ from sksparse.cholmod import analyze, cholesky
 
 from ..errors import InputError
 from ..geometry.curvature import normal_curvature
-from ..geometry.mesh import face_areas
+from ..geometry.mesh import corner_sums, face_areas
 from .scallop import gap
 
 
@@ -66,9 +66,7 @@ class _HeatSolver:
 
 def _vertex_directions(V, F, G, phi, areas) -> np.ndarray:
     grad = (G @ phi).reshape(3, -1).T                      # per face
-    directions = np.zeros_like(V)
-    for k in range(3):
-        np.add.at(directions, F[:, k], grad * areas[:, None])
+    directions = corner_sums(F, grad * areas[:, None], len(V))
     norm = np.linalg.norm(directions, axis=1, keepdims=True)
     return np.divide(directions, norm, out=np.zeros_like(directions), where=norm > 0)
 

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .mesh import face_areas, face_normals, vertex_normals
+from .mesh import corner_sums, face_areas, face_normals, vertex_normals
 
 
 @dataclass(frozen=True)
@@ -76,11 +76,8 @@ def principal_curvatures(V: np.ndarray, F: np.ndarray) -> Curvature:
         + g[:, None, None] * vv
     # Average onto vertices (weighted by a third of the face area), projected into each tangent plane.
     weights = face_areas(V, F) / 3.0
-    tensors = np.zeros((len(V), 3, 3))
-    totals = np.zeros(len(V))
-    for k in range(3):
-        np.add.at(tensors, F[:, k], weights[:, None, None] * face_tensor)
-        np.add.at(totals, F[:, k], weights)
+    tensors = corner_sums(F, weights[:, None, None] * face_tensor, len(V))
+    totals = corner_sums(F, weights, len(V))
     tensors /= np.maximum(totals, 1e-300)[:, None, None]
     P = np.eye(3) - np.einsum("ni,nj->nij", normals, normals)
     tensors = P @ tensors @ P

@@ -99,12 +99,21 @@ def face_centroids(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     return V[F].mean(axis=1)
 
 
+def corner_sums(F: np.ndarray, values: np.ndarray, count: int) -> np.ndarray:
+    """out[v] = the sum of values[f] over the faces f with v among their corners ((m, ...) values,
+    (count, ...) out). The same sums as np.add.at corner by corner, in the same order (so the same
+    bits), in one bincount per component: add.at's unbuffered loop is ten times slower."""
+    index = np.ascontiguousarray(np.asarray(F).T).ravel()
+    flat = np.asarray(values, dtype=np.float64).reshape(len(F), -1)
+    out = np.empty((count, flat.shape[1]))
+    for c in range(flat.shape[1]):
+        out[:, c] = np.bincount(index, weights=np.tile(flat[:, c], F.shape[1]), minlength=count)
+    return out.reshape((count,) + np.shape(values)[1:])
+
+
 def vertex_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
     """Area-weighted average of incident face normals, normalised."""
-    n = np.zeros_like(V)
-    cross = face_cross(V, F)
-    for k in range(3):
-        np.add.at(n, F[:, k], cross)
+    n = corner_sums(F, face_cross(V, F), len(V))
     length = np.linalg.norm(n, axis=1, keepdims=True)
     return np.divide(n, length, out=np.zeros_like(n), where=length > 0)
 

@@ -22,7 +22,6 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from ..access.cells import SurfaceCells
-from ..geometry.mesh import vertex_normals
 from .graphcut import FORBIDDEN, alpha_expansion
 from .setcover import greedy_cover
 
@@ -46,12 +45,8 @@ class HeightFields:
 
 
 def site_normals(cells: SurfaceCells) -> np.ndarray:
-    """Smooth unit normals at the sites (vertex normals interpolated), steadier than facet normals
-    for curvature across cell boundaries."""
-    V, F = cells.mesh.vertices, cells.mesh.faces
-    vn = vertex_normals(V, F)[F[cells.samples.faces]]
-    n = np.einsum("ij,ijk->ik", cells.samples.bary, vn)
-    return n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+    """Smooth unit normals at the sites (SurfaceCells.site_normals)."""
+    return cells.site_normals
 
 
 def cell_edges(cells: SurfaceCells, members: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
