@@ -441,7 +441,8 @@ def cmd_verify(args) -> int:
     stock = parse_stock(args.stock, part, read) if args.stock else \
         stock_from_sheet(sheet.get("stock") or f"box:{DEFAULT_MARGIN:g}", part, read)
     settings = VerifySettings(spacing=args.dexel_spacing, sample_spacing=args.sample_spacing,
-                              gouge_tolerance=args.gouge_tolerance, collision_tolerance=args.collision_tolerance)
+                              gouge_tolerance=args.gouge_tolerance, collision_tolerance=args.collision_tolerance,
+                              tools=tuple(args.tools))
     holder = {"stickout": args.stickout, "holder_diameter": args.holder_diameter, "holder_length": args.holder_length}
     with progress.reporting(_progress_printer()):
         result = verify(sheet, programs, part, stock, settings, _planner(args), sheet_tools(sheet, holder),
@@ -718,6 +719,9 @@ def parser() -> argparse.ArgumentParser:
                        help=f"deeper is a gouge (default {VERIFY.gouge_tolerance:g})")
     check.add_argument("--collision-tolerance", type=GAP, default=VERIFY.collision_tolerance, metavar="MM",
                        help=f"deeper is a collision or a rapid through material (default {VERIFY.collision_tolerance:g})")
+    check.add_argument("--tools", type=tool_numbers, default=(), metavar="N[,N...]",
+                       help="simulate only the moves of these tools (e.g. the roughing's end mill: the stock it "
+                            "leaves for the finishing); default all")
     check.add_argument("--png", metavar="DIR", help="remaining material on the part, the stock after each setup")
     check.add_argument("--json", action="store_true", help="print the summary as JSON")
     check.set_defaults(run=cmd_verify)

@@ -1,15 +1,19 @@
 """Roughing from stock (core.rough) against what a machinist checks on the block: a stepped block
 roughed to its steps plus the allowance, exactly; an undercut that the first setup cannot reach
 taken by the second, which cuts no air the first emptied; the holding slab standing until the
-last setup that clamps on it; the stock never cut inside the allowance."""
+last setup that clamps on it; the stock never cut inside the allowance; a tilted setup's shank never
+in the walls an earlier one left."""
+
+import copy
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from dscarver_wb.core.errors import InputError
-from dscarver_wb.core.rough.roughing import RoughSettings, clamps, keeps_hold, parse_hold, rough_setup
+from dscarver_wb.core.rough.roughing import RoughSettings, clamps, keeps_hold, parse_hold, positions, rough_setup
 from dscarver_wb.core.samples.models import prism, tee
-from dscarver_wb.core.verify.stock import box_stock, framed_stock, make_stock
+from dscarver_wb.core.verify.stock import box_stock, cut, framed_stock, interference_depth, make_stock
 
 UP = np.eye(3)
 DOWN = np.diag([1.0, -1.0, -1.0])      # the part turned over: the tool comes from below
@@ -26,12 +30,12 @@ def column(stock, x, y, axis=2):
     return [(float(a), float(b)) for a, b in zip(grid.lo[line, :n], grid.hi[line, :n])]
 
 
-def rough(part, stock, rotation=UP, translation=np.zeros(3), **settings):
+def rough(part, stock, rotation=UP, translation=np.zeros(3), carry_step=0.1, **settings):
     values = dict(step_down=2.0, raster=0.25, hold="none")
     values.update(settings)
     # Carried finer than the planner's default, for exact rapids.
     return rough_setup(part, stock, rotation, translation, RoughSettings(**values),
-                       keep_hold=values["hold"] != "none", carry_step=0.1)
+                       keep_hold=values["hold"] != "none", carry_step=carry_step)
 
 
 @pytest.fixture(scope="module")
@@ -95,6 +99,37 @@ def test_the_holding_slab_stands_until_the_last_setup_that_clamps_on_it():
     assert min(level["z"] for level in path.levels) >= 0.0 - 1e-9
     rough(part, stock, DOWN, np.zeros(3), hold="none")
     assert column(stock, -2.0, 8.0) == []
+
+
+def shank_in_stock(stock, path) -> float:
+    """The deepest the path's shank (above the flutes) meets `stock`, replayed level by level
+    with the whole tool as `dscarver verify` simulates it (the planner carries a shorter one)."""
+    real = copy.deepcopy(stock)
+    tool, worst = path.tool, 0.0
+    firsts = [level["first_move"] for level in path.levels] + [len(path.moves)]
+    for a, b in zip(firsts[:-1], firsts[1:]):
+        tips, axes, owner, _, lengths = positions(replace(path, moves=path.moves[a:b]), 0.2)
+        if len(tips):
+            depth = interference_depth(real, tips, axes, owner, len(lengths), tool.shank_radius, tool.flute_length, 60.0)
+            worst = max(worst, float(depth.max(initial=0.0)))
+            cut(real, tips, axes, np.zeros_like(tips), owner, len(lengths), tool)
+    return worst
+
+
+def test_a_tilted_setup_clears_the_walls_the_first_left_before_its_shank_passes_them():
+    # A tee roughed from the top keeps the ground under its cap; tilted 20 deg, the second setup
+    # reaches part of it, far below the cap. The walls the first setup left beside the part stand
+    # there as thin fringes leaning over that ground: cleared at their own levels, or kept clear
+    # of by the shank where standing higher than the flutes reach (before: the shank 4.5 mm into
+    # them, with half the ground taken).
+    part = tee(width=24.0, stem=8.0, height=8.0, cap=4.0, length=16.0)
+    stock = make_stock(box_stock(part, 3.0), 0.25)
+    rough(part, stock, flute_length=6.0, carry_step=0.2)
+    turn = np.array([[np.cos(0.35), 0, np.sin(0.35)], [0, 1, 0], [-np.sin(0.35), 0, np.cos(0.35)]])
+    before = copy.deepcopy(stock)
+    path, carried = rough(part, stock, turn, flute_length=6.0, carry_step=0.2)
+    assert shank_in_stock(before, path) < 0.05
+    assert before.volume() - stock.volume() > 400.0
 
 
 def test_a_box_stock_is_square_to_the_first_setups_table():

@@ -59,10 +59,11 @@ def raster(z=10.0, step=GAP, extra=(), before=()) -> str:
     return "\n".join(lines + ["G0 Z30", *extra, "G0 Z30", "M2"])
 
 
-def simulate(programs: dict, part=PART, stock=None, tools=None, setups=None, **settings):
+def simulate(programs: dict, part=PART, stock=None, tools=None, setups=None, only=(), **settings):
     setups = setups or [setup(name) for name in programs]
     parsed = {f"{name}.nc": gcode.parse(text) for name, text in programs.items()}
-    return verify(sheet(setups, tools), parsed, part, stock or box_stock(part, 1.0), VerifySettings(**settings))
+    return verify(sheet(setups, tools), parsed, part, stock or box_stock(part, 1.0),
+                  VerifySettings(tools=tuple(only), **settings))
 
 
 def top_face(result, margin=1.0):
@@ -155,6 +156,22 @@ def test_a_holder_dragged_through_the_stock_is_reported_and_the_shank_above_the_
     # The first pass along the stock's middle is a full-width slot; later passes are not.
     full = result.programs[0].full_width
     assert 0 < full.sum() < 0.5 * (result.programs[0].program.motion == 1).sum()
+
+
+def test_the_roughing_tool_alone_shows_the_stock_it_leaves_for_the_finishing():
+    # T2, a 6 mm flat end mill, faces the plate's top 0.5 mm above it; then T1 finishes it.
+    rough = raster(z=10.5, step=3.0).replace("M6 T1", "M6 T2").replace("M2", "")
+    program = rough + "\n" + raster().replace("G21 G90\n", "")
+    tools = [tool(), {"number": 2, "shape": "flat", "diameter": 6.0, "flute_length": 18.0, "shank_diameter": 6.0,
+                      "kind": "rough"}]
+    alone = simulate({"Setup1": program}, tools=tools, only=(2,))
+    assert top_face(alone) == pytest.approx(0.5, abs=1e-6)
+    # Under 0.5 mm: the top, a quarter of the plate's surface (its sides and bottom keep 1 mm).
+    assert alone.summary()["remaining"]["within_mm"]["0.5"] == pytest.approx(0.25, abs=0.015)
+    both = simulate({"Setup1": program}, tools=tools)
+    assert top_face(both).max() == pytest.approx(H, abs=3e-4)
+    with pytest.raises(InputError, match="no tool 3"):
+        simulate({"Setup1": program}, tools=tools, only=(3,))
 
 
 def test_what_setup_1_removed_is_gone_when_setup_2_starts():

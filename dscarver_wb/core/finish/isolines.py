@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..geometry.topology import pair_keys
+
 
 @dataclass(frozen=True)
 class Loop:
@@ -31,8 +33,10 @@ class Loop:
 
 def unique_edges(F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(edges (E, 2) with a < b, face_edges (m, 3): edge of sides 01, 12, 20)."""
-    sides = np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]])
-    edges, inverse = np.unique(np.sort(sides, axis=1), axis=0, return_inverse=True)
+    sides = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1).astype(np.int64)
+    keys, base = pair_keys(sides)      # a base + b sorts as (a, b) does
+    unique, inverse = np.unique(keys, return_inverse=True)
+    edges = np.stack([unique // base, unique % base], axis=1).astype(np.asarray(F).dtype, copy=False)
     return edges, inverse.reshape(3, -1).T
 
 

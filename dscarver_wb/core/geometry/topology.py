@@ -38,7 +38,7 @@ def half_edges(F: np.ndarray) -> np.ndarray:
     return np.stack([F, np.roll(F, -1, axis=1)], axis=2).reshape(-1, 2)
 
 
-def _pair_keys(pairs: np.ndarray) -> tuple[np.ndarray, int]:
+def pair_keys(pairs: np.ndarray) -> tuple[np.ndarray, int]:
     """One int64 per vertex pair: 1-D unique is many times faster than unique over rows."""
     base = int(pairs.max()) + 1 if len(pairs) else 1
     return pairs[:, 0] * base + pairs[:, 1], base
@@ -47,7 +47,7 @@ def _pair_keys(pairs: np.ndarray) -> tuple[np.ndarray, int]:
 def edge_table(F: np.ndarray) -> EdgeTable:
     """The EdgeTable of faces F."""
     undirected = np.sort(half_edges(F), axis=1)
-    keys, base = _pair_keys(undirected)
+    keys, base = pair_keys(undirected)
     unique, inverse, counts = np.unique(keys, return_inverse=True, return_counts=True)
     edges = np.stack([unique // base, unique % base], axis=1)
     return EdgeTable(edges, inverse.reshape(-1, 3), counts)
@@ -55,7 +55,7 @@ def edge_table(F: np.ndarray) -> EdgeTable:
 
 def orientation_conflicts(F: np.ndarray) -> np.ndarray:
     """Undirected edges that two faces traverse in the same direction (inconsistent orientation)."""
-    keys, base = _pair_keys(half_edges(F))
+    keys, base = pair_keys(half_edges(F))
     unique, counts = np.unique(keys, return_counts=True)
     repeated = unique[counts > 1]
     return np.sort(np.stack([repeated // base, repeated % base], axis=1), axis=1)
@@ -119,7 +119,7 @@ def nonmanifold_vertices(F: np.ndarray, n_vertices: int, table: EdgeTable | None
     rows, cols = np.concatenate(rows), np.concatenate(cols)
     graph = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(3 * m, 3 * m))
     _, group = connected_components(graph, directed=False)
-    keys, base = _pair_keys(np.stack([corner_vertex, group], axis=1))
+    keys, base = pair_keys(np.stack([corner_vertex, group], axis=1))
     fans = np.bincount(np.unique(keys) // base, minlength=n_vertices)
     return np.flatnonzero(fans > 1)
 

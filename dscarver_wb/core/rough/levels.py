@@ -14,6 +14,12 @@ stock is read on a raster of columns (spacing h) parallel to Z:
   within h of a column stands higher), grown sideways by a (+ 0.75 h for the raster); a sphere of radius a
   around every part point is inside that prism, so what stays is at least a thick everywhere the
   tool went. Holding regions (boxes of stock the setup must keep) are added without allowance.
+- a level is cleared when its band lies within the tool's radius of a free axis position (the
+  tool's side cuts a fringe narrower than the radius beside the keep-out, which a wall an earlier
+  setup left shows a tilted frame, and the terraces of a step-up level), at least a quarter of
+  the tool's disk of it when none lies under a free axis; and the columns whose stock stands higher above the level
+  than the flutes reach are kept out as well, grown by the shank's radius: the shank never meets
+  what a level above could not clear.
 The regions are traced as polygons on smooth distance fields (contourpy, at the level of the
 wanted distance, so edges are interpolated between columns rather than stair-stepped): the band
 grown by h (the clearing covers the band's edge), the keep-out at its own distance. The tool
@@ -22,6 +28,7 @@ radius is the clearing's business (core.rough.adaptive), as the allowance of a l
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import contourpy
@@ -34,6 +41,7 @@ from ..verify.compiled import njit, prange
 from ..verify.stock import Stock, dominant_axis
 
 RASTER_PAD = 0.75       # x h: the keep-out grows by this much for what lies between columns
+MIN_FRINGE = 0.25       # x the tool's disk: the least fringe a level clears when nothing lies under a free axis
 FLAT_TOLERANCE = 1e-3  # mm
 
 
@@ -179,23 +187,40 @@ class Level:
 
 
 def level_regions(z: float, band: np.ndarray, part_top: np.ndarray, hold_top: np.ndarray | None, raster: Raster,
-                  allowance: float, tool_radius: float) -> Level | None:
+                  allowance: float, tool_radius: float, tall: np.ndarray | None = None,
+                  shank_radius: float | None = None) -> Level | None:
     """The Level at `z` (band: its material columns as an image), or None when the tool can clear
-    nothing of the band (all of it within the keep-out grown by the tool radius)."""
+    nothing of the band (all of it within the keep-out grown by the tool radius). `tall`: the
+    columns whose stock stands above the flutes' reach from the level; the shank (`shank_radius`,
+    default the tool's) keeps clear of them by a column."""
     h = raster.spacing
     grow = allowance + RASTER_PAD * h
     # A flat exactly the allowance below the level is not in the way (its own level).
-    keep = distance_outside(part_top > z - allowance + FLAT_TOLERANCE, h)
-    blocked = keep <= grow
+    keep = distance_outside(part_top > z - allowance + FLAT_TOLERANCE, h) - grow
     if hold_top is not None:
         held = hold_top > z + FLAT_TOLERANCE
-        keep = np.where(held, 0.0, keep)
-        blocked |= held
+        keep = np.where(held, -grow, keep)
+    if tall is not None and tall.any():
+        # As a keep-out the clearing offsets by the tool radius: the shank's wider radius, if it
+        # is wider, and one column for what lies between them.
+        margin = max((shank_radius or tool_radius) - tool_radius, 0.0) + h
+        keep = np.minimum(keep, distance_outside(tall, h) - margin)
+    blocked = keep <= 0.0
     if not band.any():
         return None
     free = distance_outside(blocked, h) > tool_radius if blocked.any() else np.ones_like(band, dtype=bool)
-    if not (band & free).any():
+    # What the tool's side reaches from a free axis position counts, not only what lies under
+    # one: a fringe of stock narrower than the radius beside the keep-out (a wall a previous setup
+    # left, seen tilted) is cleared at its own level, never left standing for the shank to meet
+    # from a level far below.
+    if not free.any():
         return None
+    if not (band & free).any():
+        reached = band & (distance_outside(free, h) <= tool_radius - h)
+        # A few columns (slivers between them, under the raster) are not worth a level's passes:
+        # the shank keeps clear of them where they stand tall (below).
+        if reached.sum() * h * h < MIN_FRINGE * math.pi * tool_radius ** 2:
+            return None
     stock = polygons(distance_outside(band, h), raster, h)
-    keep_out = polygons(keep, raster, grow) if blocked.any() else []
+    keep_out = polygons(keep, raster, 0.0) if blocked.any() else []
     return Level(float(z), stock, keep_out, float(band.sum() * h * h), free)

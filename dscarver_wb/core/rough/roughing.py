@@ -39,7 +39,8 @@ from ..verify.endmill import EndMill
 from ..verify.planner import Machine, block_time
 from ..verify.stock import Stock, box_mesh, cut
 from .adaptive import CUTTING, LINK_CLEAR, clear_level
-from .levels import distance_outside, flat_heights, frame_raster, level_heights, level_regions, material_bands, upper_envelope
+from .levels import distance_outside, flat_heights, frame_raster, level_heights, level_regions, material_bands, \
+    upper_envelope
 
 HOLD_FACES = ("bottom", "none")
 LINK = "link"           # G1 at the cutting feed over cleared ground: a wall the clearing left a sliver
@@ -343,7 +344,11 @@ def rough_setup(part: TriMesh, stock: Stock, rotation, translation, settings: Ro
             # Material still standing above the level counts as stock too: an overhang a tilted
             # frame or a later setup sees over air is never crossed as if it were cleared ground.
             band = bands[:, k].reshape(raster.shape) | (material_top.heights > z + 1e-6)
-            level = level_regions(float(z), band, part_top, hold_top, raster, settings.allowance, R)
+            # Stock standing higher above the level than the flutes reach (a wall an earlier
+            # setup left, which this frame sees leaning over the level) is the shank's to avoid.
+            tall = material_top.heights > z + path.tool.flute_length
+            level = level_regions(float(z), band, part_top, hold_top, raster, settings.allowance, R,
+                                  tall=tall, shank_radius=path.tool.shank_radius)
             if progress:
                 progress(f"{stage} level {k + 1} of {len(levels)} (Z {z:.2f})", (k + 1) / len(levels))
             z_above, above = above, float(z)

@@ -58,6 +58,7 @@ BLOCK = 256                 # positions removed before the shank and holder are 
 CHECK_STEP = 0.5            # mm of travel between shank and holder checks, at least h
 FINE_STEP = 0.05            # mm between the positions that cut the blades
 FULL_WIDTH = 0.7
+THICKNESS_MM = (0.5, 1.0, 1.5, 2.0, 3.0)    # the summary's shares of the part under this much material
 NEIGHBOURS = {"ballend": 24}
 OTHER_NEIGHBOURS = 64
 
@@ -70,6 +71,8 @@ class VerifySettings:
     gouge_tolerance: float = 0.005
     collision_tolerance: float = 0.01
     max_samples: int = 4_000_000
+    tools: tuple = ()                     # tool numbers whose moves are simulated; (): all (the
+                                          # roughing's alone: the stock it leaves for finishing)
 
     def __post_init__(self):
         for name in ("spacing", "sample_spacing"):
@@ -425,6 +428,8 @@ class Verification:
                               "within_target": float(np.mean(heights <= self.target)),
                               "within_1.1_target": stats.get("within_1.1_target", 0.0),
                               "above_0.1_mm": float(np.mean(heights > 0.1)),
+                              # the material left, thick: what a roughing leaves for the finishing
+                              "within_mm": {f"{t:g}": float(np.mean(heights <= t)) for t in THICKNESS_MM},
                               "excess_volume_mm3": float(final - self.part_volume),
                               "part_outside_stock": self.uncovered, **self._reachable_stats()},
                 "gouge": {"max_mm": float(max(0.0, -heights.min())) if len(heights) else 0.0,
@@ -482,6 +487,10 @@ def verify(sheet: dict, programs: dict, part: TriMesh, stock_shape: StockShape,
     tools = tools or sheet_tools(sheet)
     definition = parse_machine(sheet["machine"], "the setup sheet's machine") if "machine" in sheet else \
         default_machine(sheet.get("kinematics", "xyzac-trt"), "linuxcnc")
+    missing = sorted(set(settings.tools) - set(tools))
+    if missing:
+        raise InputError(f"the setup sheet has no tool {missing[0]} to simulate alone", "--tools",
+                         f"give some of its tools: {', '.join(str(n) for n in sorted(tools))}")
     smallest = min(t.radius for t in tools.values())
     target = float(sheet["scallop_height"])
     spacing = settings.spacing or default_spacing(smallest)
@@ -515,6 +524,8 @@ def verify(sheet: dict, programs: dict, part: TriMesh, stock_shape: StockShape,
         bounds = np.unique(np.concatenate([[0], breaks, np.arange(0, len(position_tool), BLOCK),
                                            [len(position_tool)]]))
         for a, b in zip(bounds[:-1], bounds[1:]):
+            if settings.tools and int(position_tool[a]) not in settings.tools:
+                continue
             cutter = tools[int(position_tool[a])]
             base = int(positions.move[a])
             span = int(positions.move[b - 1]) - base + 1
@@ -582,7 +593,7 @@ def _blades(part: TriMesh, stock_shape: StockShape, fine: list, tools: dict, tar
         position_tool = move_tools[positions.move]
         for number, cutter in tools.items():
             mine = np.flatnonzero(position_tool == number)
-            if not len(mine):
+            if not len(mine) or (settings.tools and number not in settings.tools):
                 continue
             reference = positions.tips[mine] + cutter.corner * positions.axes[mine]
             neighbours = min(NEIGHBOURS.get(cutter.shape, OTHER_NEIGHBOURS), len(mine))
