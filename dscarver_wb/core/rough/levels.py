@@ -17,9 +17,9 @@ stock is read on a raster of columns (spacing h) parallel to Z:
 - a level is cleared when its band lies within the tool's radius of a free axis position (the
   tool's side cuts a fringe narrower than the radius beside the keep-out, which a wall an earlier
   setup left shows a tilted frame, and the terraces of a step-up level), at least a quarter of
-  the tool's disk of it when none lies under a free axis; and the columns whose stock stands higher above the level
-  than the flutes reach are kept out as well, grown by the shank's radius: the shank never meets
-  what a level above could not clear.
+  the tool's disk of it when none lies under a free axis; and the columns whose stock stands
+  higher above the level than the flutes reach are kept out as well, grown by the shank's
+  radius: the shank never meets what a level above could not clear.
 The regions are traced as polygons on smooth distance fields (contourpy, at the level of the
 wanted distance, so edges are interpolated between columns rather than stair-stepped): the band
 grown by h (the clearing covers the band's edge), the keep-out at its own distance. The tool
@@ -209,16 +209,13 @@ def level_regions(z: float, band: np.ndarray, part_top: np.ndarray, hold_top: np
     if not band.any():
         return None
     free = distance_outside(blocked, h) > tool_radius if blocked.any() else np.ones_like(band, dtype=bool)
-    # What the tool's side reaches from a free axis position counts, not only what lies under
-    # one: a fringe of stock narrower than the radius beside the keep-out (a wall a previous setup
-    # left, seen tilted) is cleared at its own level, never left standing for the shank to meet
-    # from a level far below.
-    if not free.any():
-        return None
     if not (band & free).any():
+        # What the tool's side reaches from a free axis position counts too: a fringe of stock
+        # narrower than the radius beside the keep-out (a wall a previous setup left, seen
+        # tilted) is cleared at its own level, never left for the shank to meet from far below.
+        # A few columns (slivers under the raster) are not worth a level's passes: the shank
+        # keeps clear of them where they stand tall (`tall`).
         reached = band & (distance_outside(free, h) <= tool_radius - h)
-        # A few columns (slivers between them, under the raster) are not worth a level's passes:
-        # the shank keeps clear of them where they stand tall (below).
         if reached.sum() * h * h < MIN_FRINGE * math.pi * tool_radius ** 2:
             return None
     stock = polygons(distance_outside(band, h), raster, h)

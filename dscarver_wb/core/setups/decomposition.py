@@ -51,7 +51,7 @@ from ..geometry.mesh import face_areas
 from ..timing import Stopwatch
 from . import heightfield
 from .graphcut import FORBIDDEN, alpha_expansion
-from .heightfield import HeightFields, cell_edges, site_normals
+from .heightfield import HeightFields, cell_edges
 from .kinematics import ac_angles, setup_frame
 from .setcover import Cover, greedy_cover, minimum_covers
 
@@ -239,7 +239,7 @@ class _CellGraph:
         cells = acc.cells
         self.edges, self.length = cell_edges(cells)
         sites = cells.samples.points
-        normals = site_normals(cells)
+        normals = cells.site_normals
         a, b = self.edges[:, 0], self.edges[:, 1]
         chord = sites[b] - sites[a]
         distance = np.maximum(np.linalg.norm(chord, axis=1), 1e-12)
@@ -387,7 +387,7 @@ def _flat_faces(acc, chosen, patch_setup, patch_axis, cell_patch, regions: Plana
         patch_setup.append(int(setups[0]))
         patch_axis.append(axis)
     patch_setup, patch_axis = np.array(patch_setup, dtype=np.int64), np.array(patch_axis, dtype=np.int64)
-    normals = site_normals(cells)
+    normals = cells.site_normals
     cell_patch, patch_setup, patch_axis = _tidy(cell_patch, patch_setup, patch_axis, acc.cell_directions, normals,
                                                 acc, chosen, graph, settings)
     return cell_patch, patch_setup, _square_plane_axes(acc, chosen, patch_setup, patch_axis, cell_patch, regions)
@@ -423,7 +423,7 @@ def _whole_faces(acc, chosen, patch_setup, patch_axis, cell_patch, graph, settin
     groups = acc.mesh.face_groups[cells.parent_face]
     weight = sp.csr_matrix((area, (cells.face_cell, groups)), shape=(cells.count, int(groups.max()) + 1))
     cell_group = np.asarray(weight.argmax(axis=1)).ravel()
-    free, normals = acc.cell_directions, site_normals(cells)
+    free, normals = acc.cell_directions, cells.site_normals
 
     def move(g, cell_patch, patch_axis):
         """(cells, patch): of split face g, the cells the patch holding most of it can take."""
@@ -597,7 +597,7 @@ def _patches(acc: Accessibility, hf: HeightFields, cell_setup: np.ndarray, chose
              graph: _CellGraph, settings: DecompositionSettings):
     """Machinable patches inside each setup (module doc, 4-5)."""
     free = acc.cell_directions
-    normals = site_normals(acc.cells)
+    normals = acc.cells.site_normals
     n = acc.cell_count
     cell_patch = np.full(n, -1)
     patch_setup, patch_axis = [], []

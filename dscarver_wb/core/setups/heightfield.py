@@ -44,11 +44,6 @@ class HeightFields:
         return np.flatnonzero(self.cell_region == region)
 
 
-def site_normals(cells: SurfaceCells) -> np.ndarray:
-    """Smooth unit normals at the sites (SurfaceCells.site_normals)."""
-    return cells.site_normals
-
-
 def cell_edges(cells: SurfaceCells, members: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """(edges (e, 2), shared boundary length (e,)) between adjacent cells, each pair once, both
     cells in `members` (a boolean mask) if given."""
@@ -93,7 +88,7 @@ def segment(cells: SurfaceCells, free: np.ndarray, directions: np.ndarray, membe
     rows = np.flatnonzero(active)
     if not len(rows):
         return HeightFields(np.full(n, -1), np.zeros(0, dtype=np.int64))
-    normals = site_normals(cells)
+    normals = cells.site_normals
     labels = np.array(greedy_cover(feasible[rows], cells.cell_area[rows]))
     unary = np.where(feasible[np.ix_(rows, labels)],
                      ALIGNMENT * (1.0 - normals[rows] @ directions[labels].T), FORBIDDEN)
