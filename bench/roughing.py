@@ -19,7 +19,9 @@ Per mesh (default: blob and bunny), at 60 mm from a `box:3` block, with the 6 mm
    program from the same block.
 Printed per mesh and roughing: operations, material removed, the stock left over the part (mean
 thickness along the normals, the share of the surface under at most 1 and 2 mm), the end mill's
-machining time (verify's planner), moves with a shank in material and rapids through material.
+machining time (verify's planner), moves with a shank in material and rapids through material;
+then per mesh DSCarver's whole set as verify proves it (every tool: the deepest gouge, the share of
+the surface the tools reach within 1.1 x the target). Each verify's summary is kept in --work.
 """
 
 import argparse
@@ -65,7 +67,10 @@ def carved(path: Path, work: Path) -> Path:
 
 
 def verified(sheet: Path, mesh: Path, *options) -> dict:
-    return json.loads(run(DSCARVER, "verify", sheet, mesh, "--scale-to", common.SIZE_MM, "--json", *options).stdout)
+    done = run(DSCARVER, "verify", sheet, mesh, "--scale-to", common.SIZE_MM, "--json", *options)
+    tag = "-".join(o.lstrip("-") for o in options) or "all"
+    (sheet.parent / f"verify-{tag}.json").write_text(done.stdout)
+    return json.loads(done.stdout)
 
 
 def outline(part_frame: TriMesh, spacing: float = 0.2) -> list:
@@ -154,7 +159,7 @@ def main() -> None:
     parser.add_argument("--work", default=ROOT / "out" / "bench" / "rough", type=Path)
     args = parser.parse_args()
     names = [args.only] if args.only else list(DEFAULT_MESHES)
-    rows = []
+    rows, finished = [], []
     for path in sorted(p for p in Path(args.meshes).iterdir() if p.suffix in common.SUFFIXES and p.stem in names):
         sheet_file = carved(path, args.work)
         sheet = json.loads(sheet_file.read_text())
@@ -164,6 +169,8 @@ def main() -> None:
         alone = verified(sheet_file, path, "--tools", tool)
         rows.append(row(path.stem, "DSCarver: every setup, vertical and 3+2", len(report["roughing"]), alone, whole,
                         tool))
+        finished.append((path.stem, whole["gouge"]["max_mm"], whole["remaining"]["within_1.1_target_reachable"],
+                         whole["remaining"]["reachable_share"]))
         part = scaled_to(meshio.read_mesh(path), common.SIZE_MM)
         folder = args.work / f"{path.stem}-adaptive"
         folder.mkdir(parents=True, exist_ok=True)
@@ -177,6 +184,9 @@ def main() -> None:
     for name, label, ops, removed, mean, one, two, seconds, shank, rapids in rows:
         print(f"{name:8} {label:46} {ops:3d} {removed / 1000:12.1f} {mean:9.2f} {100 * one:6.1f}% {100 * two:6.1f}% "
               f"{seconds / 60:9.1f} {shank:6d} {rapids:6d}")
+    print(f"\n{'mesh':8} {'whole set: gouge um':>20} {'within 1.1 x of the reach':>26} {'reach':>7}")
+    for name, gouge, within, reach in finished:
+        print(f"{name:8} {1000 * gouge:20.1f} {100 * within:25.1f}% {100 * reach:6.1f}%")
 
 
 if __name__ == "__main__":

@@ -166,10 +166,12 @@ def draw_runs(ax, runs, axis, title: str) -> None:
     ax.axis("off")
 
 
-def draw_residual(ax, residual, axis, target: float, pixels: int = 500):
+def draw_residual(ax, residual, axis, target: float, pixels: int = 500, top: float | None = None):
     """The simulated residual seen along the tool axis: per pixel the largest height among the
-    samples falling in it, 0 to 2 x target (white: no sample)."""
+    samples falling in it, 0 to `top` (2 x target unless given; white: no sample)."""
     from .core.setups.kinematics import rotation_to_z
+
+    top = 2.0 * target if top is None else top
 
     flat = residual.points @ rotation_to_z(axis).T
     lo, hi = flat[:, :2].min(axis=0), flat[:, :2].max(axis=0)
@@ -177,9 +179,9 @@ def draw_residual(ax, residual, axis, target: float, pixels: int = 500):
     shape = tuple(np.maximum(1, np.ceil((hi - lo) / size).astype(int) + 1))[::-1]
     col, row = ((flat[:, :2] - lo) / size).astype(int).T
     image = np.full(shape, -np.inf)
-    np.maximum.at(image, (row, col), np.clip(residual.heights, 0.0, 2.0 * target))
+    np.maximum.at(image, (row, col), np.clip(residual.heights, 0.0, top))
     image[~np.isfinite(image)] = np.nan
-    shown = ax.imshow(image, origin="lower", cmap=RESIDUAL_MAP, vmin=0.0, vmax=2.0 * target,
+    shown = ax.imshow(image, origin="lower", cmap=RESIDUAL_MAP, vmin=0.0, vmax=top,
                       extent=(lo[0], lo[0] + shape[1] * size, lo[1], lo[1] + shape[0] * size),
                       interpolation="nearest")
     ax.set_aspect("equal")
@@ -255,24 +257,41 @@ VIEWS = [("+Z", (0.0, 0.0, 1.0)), ("-Z", (0.0, 0.0, -1.0)), ("+X", (1.0, 0.0, 0.
          ("-X", (-1.0, 0.0, 0.0)), ("+Y", (0.0, 1.0, 0.0)), ("-Y", (0.0, -1.0, 0.0))]
 
 
+ROUGH_SCALE_MM = (0.1, 0.25, 0.5, 1.0, 2.0, 3.0, 5.0, 10.0)   # colour-scale tops for stock left over
+
+
+def colour_top(heights: np.ndarray, target: float) -> float:
+    """The top of the colour scale: 2 x target for a finished surface; where most of it stands
+    above that (the stock a roughing leaves, an allowance), the first of ROUGH_SCALE_MM above
+    the 95th percentile, so the map shows how much stands where instead of one colour."""
+    finite = heights[np.isfinite(heights)]
+    if not len(finite) or np.median(finite) <= 2.0 * target:
+        return 2.0 * target
+    p95 = float(np.percentile(finite, 95))
+    return next((t for t in ROUGH_SCALE_MM if t >= p95), ROUGH_SCALE_MM[-1])
+
+
 def six_views_figure(residual, normals: np.ndarray, title: str, label: str, path: str, dpi: int = 100) -> str:
     """The residual at surface samples (core.finish.scallop.Residual, with the samples' normals)
-    seen from six sides, each view the samples facing it, 0 to 2 x target."""
+    seen from six sides, each view the samples facing it, 0 to 2 x target (or, for the stock a
+    roughing leaves, to colour_top's scale)."""
     from .core.finish.scallop import Residual
 
     target = residual.target
+    top = colour_top(np.asarray(residual.heights, float), target)
     figure, axes = plt.subplots(2, 3, figsize=(13, 9))
     shown = None
     for ax, (name, view) in zip(axes.ravel(), VIEWS):
         facing = normals @ np.asarray(view) > 0.2
         if facing.any():
             shown = draw_residual(ax, Residual(residual.heights[facing], residual.points[facing], target),
-                                  np.asarray(view), target, 400)
+                                  np.asarray(view), target, 400, top)
         ax.set_title(f"seen from {name}", fontsize=9)
         ax.axis("off")
     if shown is not None:
         bar = figure.colorbar(shown, ax=axes.ravel().tolist(), shrink=0.6, orientation="horizontal", pad=0.04)
-        bar.set_label(f"{label}, mm (target {target:g} mm; beyond 2 x the top colour)")
+        beyond = "2 x" if top == 2.0 * target else f"{top:g} mm"
+        bar.set_label(f"{label}, mm (target {target:g} mm; beyond {beyond} the top colour)")
     figure.suptitle(title, fontsize=11)
     save_compact(figure, path, dpi)
     return path
@@ -282,9 +301,16 @@ def remaining_figure(result, path: str, dpi: int = 100) -> str:
     """`dscarver verify`: the remaining material on the part (the blades facing each of six
     views, 0 to 2 x target; gouges are listed in the report)."""
     s = result.summary()["remaining"]
-    return six_views_figure(result.remaining, result.sample_normals,
-                            f"remaining material on the part after every program: {100 * s['within_target']:.1f}% "
-                            f"within the target, max {s['max_mm']:.3f} mm", "remaining material", path, dpi)
+    heights = np.asarray(result.remaining.heights, float)
+    if colour_top(heights, result.remaining.target) > 2.0 * result.remaining.target:
+        # Stock left for the finishing (verify --tools of a roughing): how thick, not the target.
+        within = s["within_mm"]
+        title = (f"stock left on the part: mean {s['mean_mm']:.2f} mm, {100 * within['1']:.1f}% under 1 mm, "
+                 f"{100 * within['2']:.1f}% under 2 mm, max {s['max_mm']:.2f} mm")
+    else:
+        title = (f"remaining material on the part after every program: {100 * s['within_target']:.1f}% "
+                 f"within the target, max {s['max_mm']:.3f} mm")
+    return six_views_figure(result.remaining, result.sample_normals, title, "remaining material", path, dpi)
 
 
 def measurement_figure(check, model: str, path: str, dpi: int = 100) -> str:

@@ -174,6 +174,42 @@ def test_the_roughing_tool_alone_shows_the_stock_it_leaves_for_the_finishing():
         simulate({"Setup1": program}, tools=tools, only=(3,))
 
 
+def test_the_terraces_a_flat_end_mill_leaves_on_a_slope_read_as_they_stand():
+    # Z-levels 1 mm apart down a 45-degree ramp (x + z = 21), each pass's corner 0.3 mm from it:
+    # the stock left is a staircase, 0.3 mm at each step's root and 0.3 + 1 / sqrt(2) at its nose,
+    # measured along the ramp's normal. The positions nearest a blade's root are those of the
+    # level below; the one that trimmed it passes R beside it, a step higher.
+    from dscarver_wb.core.samples.models import prism
+
+    ramp = prism([(0, 0), (21, 0), (1, 20), (0, 20)], 16.0, "ramp")
+    lines = ["G21 G90", "M6 T1", "G0 Z30"]
+    for z in np.arange(20.0, 0.5, -1.0):
+        start = 21.0 - z + 0.3 * math.sqrt(2) + 3.0
+        for k, x in enumerate(np.arange(start, 26.0, 2.5)):
+            y0, y1 = (-4.0, 20.0) if k % 2 == 0 else (20.0, -4.0)
+            lines += ["G0 Z30", f"G0 X{x:.4f} Y{y0:.1f}", f"G1 Z{z:.4f} F250", f"G1 Y{y1:.1f} F500"]
+    mill = {"number": 1, "shape": "flat", "diameter": 6.0, "flute_length": 24.0, "shank_diameter": 6.0}
+    result = simulate({"Setup1": "\n".join(lines + ["G0 Z30", "M2"])}, part=ramp, tools=[mill])
+    p, n = result.remaining.points, result.sample_normals
+    on = (n @ np.array([1.0, 0.0, 1.0]) / math.sqrt(2) > 0.999) & (p[:, 1] > 2) & (p[:, 1] < 14) \
+        & (p[:, 2] > 2) & (p[:, 2] < 18)
+    left = result.remaining.heights[on]
+    assert on.sum() > 1000
+    assert left.min() == pytest.approx(0.3, abs=0.01)
+    assert left.max() == pytest.approx(0.3 + 1 / math.sqrt(2), abs=0.01)
+    assert left.mean() == pytest.approx(0.3 + 0.5 / math.sqrt(2), abs=0.02)
+
+
+def test_the_remaining_map_of_roughed_stock_has_a_scale_that_tells_its_thicknesses_apart():
+    from dscarver_wb.pictures import colour_top
+
+    rng = np.random.default_rng(0)
+    assert colour_top(rng.uniform(0.0, 0.03, 1000), H) == 2 * H          # finished: 0 to 2 x target
+    terraces = rng.uniform(0.3, 1.3, 1000)
+    top = colour_top(terraces, H)
+    assert np.percentile(terraces, 95) <= top <= 2 * np.percentile(terraces, 95)
+
+
 def test_what_setup_1_removed_is_gone_when_setup_2_starts():
     # Setup 1 mills the top to 10 mm from above; setup 2 sees the part turned on its side (the
     # fixture turns model +Y to the table's +Z) and rapids across with the ball's bottom at model

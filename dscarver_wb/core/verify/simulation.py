@@ -25,7 +25,10 @@ Out: the stock after each setup and what a machinist checks before the first cut
   as deep as the cut point lies under the part's surface (at a sharp edge one face's blade runs
   just under the other face, which the cutter finishing that face brushes).
   The candidates per blade are the positions nearest the corner centre that would touch the
-  sample (for a ball end its centre p + R n, as core.finish.scallop does).
+  sample (for a ball end its centre p + R n, as core.finish.scallop does; for an end mill, per
+  tool axis, its corner circle's centre touching the sample from the side, R - r across the
+  axis: the level that trimmed a terrace passes that far beside it, while the positions nearest
+  the sample itself are those of the level below).
 - Findings: gouges deeper than the tolerance (grouped into places: where, how deep, which line),
   a shank or holder in material, a rapid move that removes material, full-width cuts (removed
   material beyond FULL_WIDTH of the cutter's width at the depth it cuts, on both sides of the
@@ -575,6 +578,27 @@ def verify(sheet: dict, programs: dict, part: TriMesh, stock_shape: StockShape,
                         memory, stock, seconds, reachable_samples(sheet, remaining.points))
 
 
+def _candidate_queries(cutter, points: np.ndarray, normals: np.ndarray, axes: np.ndarray):
+    """[(positions of one tool axis, per sample the point its nearest positions are sought
+    around)]: for a ball end, all positions and the ball's centre touching the sample (p + R n);
+    for an end mill, per tool axis (a 3+2 program holds a few), the centre of its corner's
+    circle touching the sample from the side: p + r n + (R - r) h, h the normal's part across the
+    axis (a flat end mill's bottom edge meets a slope R beside its tip, where the positions
+    nearest the sample are those of the level below it, not the one that cut the blade)."""
+    if cutter.shape == "ballend" or cutter.corner >= cutter.radius:
+        return [(np.arange(len(axes)), points + cutter.corner * normals)]
+    keys, owner = np.unique(np.round(axes, 6), axis=0, return_inverse=True)
+    out = []
+    for k, axis in enumerate(keys):
+        axis = axis / np.linalg.norm(axis)
+        across = normals - (normals @ axis)[:, None] * axis
+        length = np.linalg.norm(across, axis=1)
+        across = np.where(length[:, None] > 1e-9, across / np.maximum(length, 1e-9)[:, None], 0.0)
+        out.append((np.flatnonzero(owner.ravel() == k),
+                    points + cutter.corner * normals + (cutter.radius - cutter.corner) * across))
+    return out
+
+
 def _blades(part: TriMesh, stock_shape: StockShape, fine: list, tools: dict, target: float,
             settings: VerifySettings, stock=None):
     """The blades on the part cut by every fine position of every program (see the module doc)."""
@@ -595,25 +619,27 @@ def _blades(part: TriMesh, stock_shape: StockShape, fine: list, tools: dict, tar
             mine = np.flatnonzero(position_tool == number)
             if not len(mine) or (settings.tools and number not in settings.tools):
                 continue
-            reference = positions.tips[mine] + cutter.corner * positions.axes[mine]
-            neighbours = min(NEIGHBOURS.get(cutter.shape, OTHER_NEIGHBOURS), len(mine))
-            tree = cKDTree(reference)
-            query = points + cutter.corner * normals     # the corner centre touching the sample
-            for chunk in np.array_split(np.arange(len(points)), max(1, len(points) // 200_000)):
-                _, candidates = tree.query(query[chunk], k=neighbours, distance_upper_bound=2.0 * cutter.radius + 1.0,
-                                           workers=2)
-                candidates = np.ascontiguousarray(np.asarray(candidates).reshape(len(chunk), neighbours))
-                candidates = np.where(candidates < len(mine), candidates, -1)
-                chunk_tops = np.ascontiguousarray(tops[chunk])
-                best = _blade_tops(np.ascontiguousarray(points[chunk]), np.ascontiguousarray(normals[chunk]),
-                                   chunk_tops, np.ascontiguousarray(depths[chunk]), candidates,
-                                   np.ascontiguousarray(positions.tips[mine]), np.ascontiguousarray(positions.axes[mine]),
-                                   cutter.radius, cutter.corner, cutter.flute_length)
-                improved = best >= 0
-                tops[chunk] = chunk_tops
-                at = chunk[improved]
-                place[at] = program_index
-                move[at] = positions.move[mine[best[improved]]]
+            for group, query in _candidate_queries(cutter, points, normals, positions.axes[mine]):
+                members = mine[group]
+                reference = positions.tips[members] + cutter.corner * positions.axes[members]
+                neighbours = min(NEIGHBOURS.get(cutter.shape, OTHER_NEIGHBOURS), len(members))
+                tree = cKDTree(reference)
+                for chunk in np.array_split(np.arange(len(points)), max(1, len(points) // 200_000)):
+                    _, candidates = tree.query(query[chunk], k=neighbours,
+                                               distance_upper_bound=2.0 * cutter.radius + 1.0, workers=2)
+                    candidates = np.ascontiguousarray(np.asarray(candidates).reshape(len(chunk), neighbours))
+                    candidates = np.where(candidates < len(members), candidates, -1)
+                    chunk_tops = np.ascontiguousarray(tops[chunk])
+                    best = _blade_tops(np.ascontiguousarray(points[chunk]), np.ascontiguousarray(normals[chunk]),
+                                       chunk_tops, np.ascontiguousarray(depths[chunk]), candidates,
+                                       np.ascontiguousarray(positions.tips[members]),
+                                       np.ascontiguousarray(positions.axes[members]),
+                                       cutter.radius, cutter.corner, cutter.flute_length)
+                    improved = best >= 0
+                    tops[chunk] = chunk_tops
+                    at = chunk[improved]
+                    place[at] = program_index
+                    move[at] = positions.move[members[best[improved]]]
     # Candidates come from within 2R + 1 of the contact's centre: a blade standing higher than R + 1
     # may have been cut further out, which the stock's dexels tell (to their resolution).
     tall = np.flatnonzero(tops > radius + 1.0)
