@@ -172,7 +172,6 @@ def draw_residual(ax, residual, axis, target: float, pixels: int = 500, top: flo
     from .core.setups.kinematics import rotation_to_z
 
     top = 2.0 * target if top is None else top
-
     flat = residual.points @ rotation_to_z(axis).T
     lo, hi = flat[:, :2].min(axis=0), flat[:, :2].max(axis=0)
     size = float(max(hi - lo)) / pixels
@@ -271,14 +270,15 @@ def colour_top(heights: np.ndarray, target: float) -> float:
     return next((t for t in ROUGH_SCALE_MM if t >= p95), ROUGH_SCALE_MM[-1])
 
 
-def six_views_figure(residual, normals: np.ndarray, title: str, label: str, path: str, dpi: int = 100) -> str:
+def six_views_figure(residual, normals: np.ndarray, title: str, label: str, path: str, dpi: int = 100,
+                     top: float | None = None) -> str:
     """The residual at surface samples (core.finish.scallop.Residual, with the samples' normals)
     seen from six sides, each view the samples facing it, 0 to 2 x target (or, for the stock a
-    roughing leaves, to colour_top's scale)."""
+    roughing leaves, to colour_top's scale; `top` when the caller has it)."""
     from .core.finish.scallop import Residual
 
     target = residual.target
-    top = colour_top(np.asarray(residual.heights, float), target)
+    top = colour_top(np.asarray(residual.heights, float), target) if top is None else top
     figure, axes = plt.subplots(2, 3, figsize=(13, 9))
     shown = None
     for ax, (name, view) in zip(axes.ravel(), VIEWS):
@@ -299,10 +299,11 @@ def six_views_figure(residual, normals: np.ndarray, title: str, label: str, path
 
 def remaining_figure(result, path: str, dpi: int = 100) -> str:
     """`dscarver verify`: the remaining material on the part (the blades facing each of six
-    views, 0 to 2 x target; gouges are listed in the report)."""
+    views, 0 to 2 x target, or in mm for the stock a roughing leaves; gouges are listed in the
+    report)."""
     s = result.summary()["remaining"]
-    heights = np.asarray(result.remaining.heights, float)
-    if colour_top(heights, result.remaining.target) > 2.0 * result.remaining.target:
+    top = colour_top(np.asarray(result.remaining.heights, float), result.remaining.target)
+    if top > 2.0 * result.remaining.target:
         # Stock left for the finishing (verify --tools of a roughing): how thick, not the target.
         within = s["within_mm"]
         title = (f"stock left on the part: mean {s['mean_mm']:.2f} mm, {100 * within['1']:.1f}% under 1 mm, "
@@ -310,7 +311,7 @@ def remaining_figure(result, path: str, dpi: int = 100) -> str:
     else:
         title = (f"remaining material on the part after every program: {100 * s['within_target']:.1f}% "
                  f"within the target, max {s['max_mm']:.3f} mm")
-    return six_views_figure(result.remaining, result.sample_normals, title, "remaining material", path, dpi)
+    return six_views_figure(result.remaining, result.sample_normals, title, "remaining material", path, dpi, top)
 
 
 def measurement_figure(check, model: str, path: str, dpi: int = 100) -> str:
