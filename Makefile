@@ -55,7 +55,7 @@ test-quick: setup
 
 # FreeCAD's own runner, in FreeCAD's own interpreter, started outside the venv as a user would.
 test-freecad: setup
-	@cd / && out=$$(freecadcmd -t TestDSCarver -M $(CURDIR) 2>&1); status=$$?; \
+	@cd / && out=$$(DSCARVER_CACHE=off freecadcmd -t TestDSCarver -M $(CURDIR) 2>&1); status=$$?; \
 	if echo "$$out" | grep -qE '^OK( |$$)' && [ $$status = 0 ]; then \
 	    echo "$$out" | tr '\r\t' '\n ' | grep -E ' \.\.\. ok$$|^Ran |^OK'; \
 	else echo "$$out"; exit 1; fi

@@ -205,7 +205,8 @@ def cmd_accessibility(args) -> int:
     try:
         _recompute(document, obj)
         result = obj.Proxy.result(obj)
-        summary = result.summary() | {"cutter_text": result.cutter.describe()}
+        summary = result.summary() | {"cutter_text": result.cutter.describe(),
+                                      "reused": ["accessibility"] if obj.Proxy.reused else []}
         return _finish(document, args, lambda path: pictures.accessibility_figure(result, path), summary,
                        report.accessibility(summary))
     finally:
@@ -223,9 +224,10 @@ def cmd_setups(args) -> int:
         obj = setups.create(document, analysis, **_setups_values(args))
         _recompute(document, analysis, obj)
         result = obj.Proxy.result(obj)
-        summary = result.summary()
-        summary["timings"] = {"accessibility": sum(analysis.Proxy.result(analysis).timings.values()),
-                              **summary["timings"]}
+        reused = [name for name, o in (("accessibility", analysis), ("setups", obj)) if o.Proxy.reused]
+        summary = result.summary() | {"reused": reused}
+        spent = 0.0 if analysis.Proxy.reused else sum(analysis.Proxy.result(analysis).timings.values())
+        summary["timings"] = {"accessibility": spent, **summary["timings"]}
         return _finish(document, args, lambda path: pictures.setups_figure(result, path), summary,
                        report.setups(summary))
     finally:
@@ -712,7 +714,7 @@ def parser() -> argparse.ArgumentParser:
     check.add_argument("--holder-diameter", type=GAP, default=None, metavar="MM", help="default: the sheet's")
     check.add_argument("--holder-length", type=GAP, default=None, metavar="MM", help="default: the sheet's")
     check.add_argument("--dexel-spacing", type=LENGTH, default=None, metavar="MM",
-                       help="stock model resolution (default: an eighth of the smallest cutter radius)")
+                       help="stock model resolution (default: an eighth of the smallest finishing cutter's radius)")
     check.add_argument("--sample-spacing", type=LENGTH, default=None, metavar="MM",
                        help="one blade on the part per MM x MM (default: a sixth of the flat pass gap)")
     check.add_argument("--gouge-tolerance", type=GAP, default=VERIFY.gouge_tolerance, metavar="MM",

@@ -68,6 +68,9 @@ def inspection(facts: dict, report) -> str:
 
 # --- accessibility and setups
 
+REUSED = "kept from an earlier run for this part and these settings (the results cache, DSCARVER_CACHE)"
+
+
 def timings(values: dict, total: bool = False) -> str:
     text = ", ".join(f"{k} {v:.2f} s" for k, v in values.items())
     return text + (f"; total {sum(values.values()):.2f} s" if total else "")
@@ -95,7 +98,13 @@ def accessibility(summary: dict) -> str:
         lines.append(f"  ... and {len(summary['inaccessible_regions']) - 10} smaller unreachable regions")
     lines.append("  time            " + timings(summary["timings"], total=True)
                  + f"; {summary['counts']['rays']:,} rays")
-    return "\n".join(lines)
+    return "\n".join(lines + _reused(summary))
+
+
+def _reused(summary: dict) -> list:
+    """The analyses read from the cache: their times are those of the run that computed them."""
+    reused = summary.get("reused") or []
+    return [f"  reused          {' and '.join(reused)}: {REUSED}; its times are its first run's"] if reused else []
 
 
 def setups(summary: dict) -> str:
@@ -117,7 +126,7 @@ def setups(summary: dict) -> str:
     tried = "; ".join(f"{t['patches']} patches" for t in summary["solutions_tried"])
     lines.append(f"  covers tried: {tried}")
     lines.append("  time            " + timings(summary["timings"]))
-    return "\n".join(lines)
+    return "\n".join(lines + _reused(summary))
 
 
 # --- carve and measure
@@ -136,6 +145,8 @@ def carve(report: dict, out_dir: str, written: list) -> str:
         lines += roughing(report["roughing"])
     on = f" (operations on {report['workers']} processes)" if report.get("workers", 1) > 1 else ""
     lines.append("  time    " + ", ".join(f"{k[:-2]} {v:.1f} s" for k, v in report["timings_s"].items()) + on)
+    if report.get("reused"):
+        lines.append(f"  reused  {' and '.join(report['reused'])}: {REUSED}")
     lines += [f"  wrote {os.path.join(out_dir, name)}" for name in written]
     return "\n".join(lines)
 

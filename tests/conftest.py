@@ -9,6 +9,9 @@ import pytest
 from dscarver_wb.core.geometry import meshio
 from dscarver_wb.core.geometry.mesh import scaled_to
 
+# Every test computes its analyses (the results cache, app.cache, only where a test turns it on).
+os.environ["DSCARVER_CACHE"] = "off"
+
 REPO = Path(__file__).resolve().parents[1]
 SHARED_MESHES = Path(os.environ.get("DSCARVER_SHARED_MESHES", REPO.parent / "shared" / "meshes"))
 MESH_FILES = {"bunny": "bunny.obj", "kitten": "kitten.obj", "fertility": "fertility.off",

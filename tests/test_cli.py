@@ -356,6 +356,48 @@ def test_carve_refuses_rest_tools_it_cannot_use_before_any_work(tmp_path, tools,
 
 
 @pytest.mark.slow
+def test_setups_then_carve_reuse_the_analyses_and_write_the_programs_of_a_fresh_run(tmp_path):
+    # `setups` computes the analysis and keeps it; `carve` of the same part and settings reads
+    # both back (and says so) and writes the programs a carve without the cache writes; another
+    # cell count is another analysis. A cache file that cannot be read is computed again.
+    model = tmp_path / "tee.stl"
+    run("sample-model", "tee", model)
+    cells = ["--cells", 400, "--directions", 250, "--orientations", 150]
+    kept = {**os.environ, "DSCARVER_CACHE": str(tmp_path / "cache")}
+
+    def carve(out, env, *options):
+        result = subprocess.run(DSCARVER + [str(a) for a in ("carve", model, *QUICK_CARVE, *options, "--out", out,
+                                                              "--max-unfinished", 10)],
+                                capture_output=True, text=True, timeout=300, env=env)
+        assert result.returncode == 0, result.stderr
+        return result, {p.name: [line for line in p.read_text().splitlines() if "Output Time" not in line]
+                        for p in sorted(out.glob("*.nc"))}
+
+    first = subprocess.run(DSCARVER + [str(a) for a in ("setups", model, *cells, "--json")], capture_output=True,
+                           text=True, timeout=300, env=kept)
+    assert first.returncode == 0, first.stderr
+    assert json.loads(first.stdout)["reused"] == []
+    assert len(list((tmp_path / "cache").glob("*.npz"))) == 2
+    again = subprocess.run(DSCARVER + [str(a) for a in ("setups", model, *cells)], capture_output=True, text=True,
+                           timeout=300, env=kept)
+    assert "reused          accessibility and setups: kept from an earlier run" in again.stdout
+    reused, programs = carve(tmp_path / "reused", kept)
+    report = json.loads((tmp_path / "reused" / "tee-report.json").read_text())
+    assert report["reused"] == ["accessibility", "setups"] and report["timings_s"]["accessibility_s"] == 0.0
+    assert "reused  accessibility and setups" in reused.stdout
+    fresh, fresh_programs = carve(tmp_path / "fresh", {**os.environ, "DSCARVER_CACHE": "off"})
+    assert "reused" not in fresh.stdout and len(programs) == 2 and programs == fresh_programs
+    for kept_file in (tmp_path / "cache").glob("*.npz"):
+        kept_file.write_bytes(b"not an npz")
+    _, broken = carve(tmp_path / "broken", kept)
+    assert broken == fresh_programs
+    other = subprocess.run(DSCARVER + [str(a) for a in ("accessibility", model, "--cells", 300, "--directions",
+                                                        250, "--orientations", 150, "--json")],
+                           capture_output=True, text=True, timeout=300, env=kept)
+    assert json.loads(other.stdout)["reused"] == []
+
+
+@pytest.mark.slow
 def test_carve_on_two_processes_writes_the_programs_of_one(tmp_path):
     # The finishing and rest operations are computed side by side on worker processes; the
     # programs are those of a carve in one process, line for line (but the post's own clock).

@@ -174,6 +174,32 @@ def test_the_roughing_tool_alone_shows_the_stock_it_leaves_for_the_finishing():
         simulate({"Setup1": program}, tools=tools, only=(3,))
 
 
+def test_a_rest_ball_finer_than_the_dexels_finishes_its_region_to_the_target_on_the_blades():
+    # T1 (4 mm) leaves the plate's top 0.1 mm high; T2, a 1 mm rest ball, finishes its middle at
+    # its own gap. The dexels follow the finishing ball (R / 8), not the rest ball; the rest
+    # ball's scallop is read on the blades, to their spacing (a sixth of its gap).
+    r = 0.5
+    gap = 2 * math.sqrt(2 * r * H - H * H)
+    lines = ["M6 T2", "G0 Z30", "G0 X6 Y6", "G1 Z10 F250"]
+    for k, y in enumerate(np.arange(6.0, 14.0 + 1e-9, gap)):
+        lines += [f"G1 Y{y:.5f} F500", f"G1 X{14.0 if k % 2 == 0 else 6.0:.4f}"]
+    program = raster(z=10.1).replace("M2", "") + "\n" + "\n".join(lines + ["G0 Z30", "M2"])
+    tools = [tool(kind="finishing"), tool(number=2, diameter=2 * r, flute_length=4.0, shank_diameter=2 * r,
+                                          kind="rest")]
+    result = simulate({"Setup1": program}, tools=tools)
+    summary = result.summary()
+    assert summary["resolution"]["dexel_spacing_mm"] == pytest.approx(R / 8)
+    assert summary["resolution"]["blade_spacing_mm"] == pytest.approx(gap / 6)
+    p, left = result.remaining.points, result.remaining.heights
+    middle = (p[:, 2] > 10 - 1e-9) & (p[:, :2] > 7).all(axis=1) & (p[:, :2] < 13).all(axis=1)
+    assert left[middle].max() == pytest.approx(H, abs=1e-3)
+    assert left[middle].min() == pytest.approx(0.0, abs=1e-5)
+    top = (p[:, 2] > 10 - 1e-9) & (p[:, :2] > 1).all(axis=1) & (p[:, :2] < 19).all(axis=1)
+    beside = top & ((p[:, :2] < 5).any(axis=1) | (p[:, :2] > 15).any(axis=1))
+    assert left[beside].min() == pytest.approx(0.1, abs=1e-4)     # T1's pass, T2 not there
+    assert summary["gouge"]["max_mm"] < 1e-3
+
+
 def test_the_terraces_a_flat_end_mill_leaves_on_a_slope_read_as_they_stand():
     # Z-levels 1 mm apart down a 45-degree ramp (x + z = 21), each pass's corner 0.3 mm from it:
     # the stock left is a staircase, 0.3 mm at each step's root and 0.3 + 1 / sqrt(2) at its nose,

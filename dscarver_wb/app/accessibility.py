@@ -28,7 +28,6 @@ from ..core.choices import SAMPLINGS
 from ..core.errors import InputError
 from ..core.finish.finishing import FinishSettings
 from ..core.geometry.cadmesh import CadMeshing
-from . import progress
 from .feature import ResultFeature, new_feature
 from .partmesh import mesh_from_object
 from .toolbits import cutter_from_tool_controller
@@ -125,15 +124,14 @@ class AccessibilityFeature(ResultFeature):
             open_surface=obj.OpenSurface)
 
     # The result
-    def compute(self, obj) -> Accessibility:
+    def core_call(self, obj) -> tuple:
         if obj.Part is None:
             raise InputError("no part is linked", obj.Label, "set the Part property to a mesh or a Part shape")
         cutter = self.cutter(obj)
         # A Part or PartDesign part is meshed for this ball at the default scallop target (the
         # finishing ops work on this one mesh, so their scallop does not change it).
         meshing = CadMeshing.for_cutter(2.0 * cutter.ball_radius, FinishSettings().scallop)
-        return analyse(mesh_from_object(obj.Part, meshing), cutter, self.settings(obj),
-                       progress=lambda stage, fraction: progress.report(f"{obj.Label}: {stage}", fraction))
+        return analyse, (mesh_from_object(obj.Part, meshing), cutter, self.settings(obj))
 
     def summary(self, obj, result: Accessibility) -> dict:
         return {"Cells": result.cell_count, "SurfaceArea": result.total_area,

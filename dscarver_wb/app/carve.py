@@ -167,6 +167,7 @@ class Carving:
     rest: object = None         # app.rest.RestOutcome when rest tools were asked
     roughs: list = field(default_factory=list)   # the DSCarver Rough ops, one per Job, in order
     workers: int = 1            # processes the operations were computed on (app.parallel)
+    reused: list = field(default_factory=list)   # analyses read from the results cache (app.cache)
 
 
 def part_meshing(options: CarveOptions) -> CadMeshing:
@@ -223,7 +224,8 @@ def _carve_part(document, part, options, listener, model, recompute, machine, va
                                     FluteLength=options.flutes, ShankDiameter=options.shank, **values)
     decomposition = setups.create(document, analysis, **options.setups)
     recompute(document, [analysis, decomposition], listener)
-    timings["accessibility_s"] = sum(analysis.Proxy.result(analysis).timings.values())
+    reused = [name for name, obj in (("accessibility", analysis), ("setups", decomposition)) if obj.Proxy.reused]
+    timings["accessibility_s"] = 0.0 if analysis.Proxy.reused else sum(analysis.Proxy.result(analysis).timings.values())
     timings["setups_s"] = time.perf_counter() - started - timings["accessibility_s"]
     cutters = rest_cutters(options.rest_tools, analysis.Proxy.result(analysis).cutter)
     controllers = RestControllers(document, cutters, options)
@@ -256,7 +258,7 @@ def _carve_part(document, part, options, listener, model, recompute, machine, va
                                    **options.op_values())
         timings["rest_s"] = rest.timings["rest_s"]
     return Carving(document, part, analysis, decomposition, jobs, options, model or part.Label, timings, rest=rest,
-                   roughs=roughs, workers=parallel.count())
+                   roughs=roughs, workers=parallel.count(), reused=reused)
 
 
 def remove_added(document, before: set) -> None:
@@ -567,7 +569,7 @@ def _write_staged(carving: Carving, stage: str, names: ResultNames, listener, sc
               "area_mm2": unfinished_base_area(carving),
               "inaccessible_regions": inaccessible_regions(carving),
               "timings_s": {**carving.timings, "post_s": post_time},
-              "workers": carving.workers,
+              "workers": carving.workers, "reused": carving.reused,
               "tools": tool_table(carving),
               "programs": names.programs, "patch_list": patches}
     if carving.rest is not None:

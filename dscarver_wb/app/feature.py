@@ -9,6 +9,7 @@ import os
 import tempfile
 
 from ..core.errors import DSCarverError, InputError
+from . import cache, progress
 
 FOLLOW_UP = 8   # Prop_Output: an input for later commands, which does not recompute the object
 OUTPUT = FOLLOW_UP | 1  # | Prop_ReadOnly: results never trigger a recompute, users cannot edit
@@ -90,28 +91,65 @@ class ResultFeature(Stateless):
     .npz), so that a saved document reopens with its results and no recompute.
 
     Subclasses give DSCARVER_KIND, NOUN (what the result is called in messages), INPUTS, RESULTS,
-    ENUMERATIONS and three methods: compute(obj) -> core result (one core call; DSCarverError
-    on bad input), summary(obj, result) -> {result property: value}, and load(obj) -> the
-    core result read back from ResultFile."""
+    ENUMERATIONS and four methods: core_call(obj) -> (function, args), the one core call
+    (function(*args, progress=...) -> core result; DSCarverError on bad input), digest(obj,
+    function, args) -> the key of its result in app.cache ("" for none), summary(obj, result) ->
+    {result property: value}, and load(obj) -> the core result read back from ResultFile.
+    ResultDigest keeps the digest the result was made for; `reused` says whether the last
+    recompute read it from the cache."""
 
     DSCARVER_KIND = None
     NOUN = "result"
     INPUTS, RESULTS, ENUMERATIONS = [], [], {}
+    reused = False
 
     def __init__(self, obj):
-        add_properties(obj, self.INPUTS, self.RESULTS, self.ENUMERATIONS)
+        self._add_properties(obj)
         obj.Proxy = self
 
     def onDocumentRestored(self, obj):
-        add_properties(obj, self.INPUTS, self.RESULTS, self.ENUMERATIONS)  # older documents gain new ones
+        self._add_properties(obj)  # older documents gain new ones
+
+    def _add_properties(self, obj):
+        add_properties(obj, self.INPUTS, self.RESULTS, self.ENUMERATIONS)
+        if "ResultDigest" not in obj.PropertiesList:
+            obj.addProperty("App::PropertyString", "ResultDigest", "Results",
+                            "What the result was computed from (its key in the results cache)", OUTPUT)
+            obj.setEditorMode("ResultDigest", 2)
 
     def execute(self, obj):
+        self.reused = False
         try:
-            result = self.compute(obj)
+            function, args = self.core_call(obj)
+            key = self.digest(obj, function, args)
+            if self._read_kept(obj, key):
+                return
+            result = function(*args, progress=lambda stage, fraction: progress.report(f"{obj.Label}: {stage}",
+                                                                                     fraction))
         except DSCarverError as exc:
             self.clear(obj)
             raise failed(obj, exc) from None
-        self.store(obj, result)
+        self.store(obj, result, key)
+
+    def digest(self, obj, function, args) -> str:
+        return cache.digest(function.__module__, function.__qualname__, *args)
+
+    def _read_kept(self, obj, key: str) -> bool:
+        """The result kept under `key`, taken as this object's; False when there is none (or it
+        cannot be read: then it is forgotten)."""
+        path = cache.find(key)
+        if path is None:
+            return False
+        try:
+            with open(path, "rb") as kept:
+                write_result(obj, kept.read())
+            result = self.load(obj)
+        except (OSError, DSCarverError):
+            cache.forget(key)
+            return False
+        self._show(obj, result, key)
+        self.reused = True
+        return True
 
     def result_key(self, obj):
         """What the cached result depends on (its file, and the files of what it was loaded with)."""
@@ -130,20 +168,27 @@ class ResultFeature(Stateless):
         self._result = (key, result)
         return result
 
-    def store(self, obj, result) -> None:
-        write_result(obj, result.to_bytes())
+    def store(self, obj, result, key: str = "") -> None:
+        data = result.to_bytes()
+        write_result(obj, data)
+        cache.keep(key, data)
+        self._show(obj, result, key)
+
+    def _show(self, obj, result, key: str) -> None:
         for name, value in self.summary(obj, result).items():
             setattr(obj, name, value)
+        obj.ResultDigest = key
         self._result = (self.result_key(obj), result)
 
     def clear(self, obj) -> None:
         self._result = None
         write_result(obj, b"")
+        obj.ResultDigest = ""
         for kind_, name, _ in self.RESULTS:
             if kind_ in EMPTY:
                 setattr(obj, name, EMPTY[kind_])
 
-    def compute(self, obj):
+    def core_call(self, obj) -> tuple:
         raise NotImplementedError
 
     def summary(self, obj, result) -> dict:

@@ -20,7 +20,7 @@ import FreeCAD
 from ..core.choices import SOLVERS
 from ..core.errors import InputError
 from ..core.setups.decomposition import Decomposition, DecompositionSettings, decompose
-from . import progress
+from . import cache
 from .feature import FOLLOW_UP, ResultFeature, kind, new_feature
 
 TYPE_NAME = "DSCarver Setups"
@@ -110,9 +110,13 @@ class SetupsFeature(ResultFeature):
                              obj.Label, "fix the accessibility analysis first")
         return source.Proxy.result(source)
 
-    def compute(self, obj) -> Decomposition:
-        return decompose(self._accessibility(obj), self.settings(obj),
-                         progress=lambda stage, fraction: progress.report(f"{obj.Label}: {stage}", fraction))
+    def core_call(self, obj) -> tuple:
+        return decompose, (self._accessibility(obj), self.settings(obj))
+
+    def digest(self, obj, function, args) -> str:
+        """The analysis stands in by the digest it was computed for (none: nothing is kept)."""
+        source = getattr(obj.Accessibility, "ResultDigest", "")
+        return cache.digest(function.__module__, function.__qualname__, source, *args[1:]) if source else ""
 
     def result_key(self, obj):
         return (obj.ResultFile, obj.Accessibility.ResultFile if obj.Accessibility else None)

@@ -441,6 +441,17 @@ class Verification:
                 "seconds": self.seconds, "failures": failures, "ok": not failures}
 
 
+def grid_radius(sheet: dict, tools: dict) -> float:
+    """The cutter radius the dexel spacing follows: the smallest finishing tool's (the sheet's
+    `kind`), else the smallest tool's. A rest ball finer than that cuts the grid coarsely (a 1 mm
+    ball four dexels wide at 0.25 mm), which the volumes and shank checks bear; its finish is read
+    from the blades, exactly. Following it instead would cost R^2 / h^3 per mm of every other
+    tool's travel: the blob's roughing 64 x."""
+    finishing = [int(e.get("number", 1)) for e in sheet.get("tools") or [] if e.get("kind") == "finishing"]
+    finishing = [n for n in finishing if n in tools]
+    return min(tools[n].radius for n in finishing or tools)
+
+
 def _merge(maps: list) -> dict:
     out = {}
     for m in maps:
@@ -494,9 +505,8 @@ def verify(sheet: dict, programs: dict, part: TriMesh, stock_shape: StockShape,
     if missing:
         raise InputError(f"the setup sheet has no tool {missing[0]} to simulate alone", "--tools",
                          f"give some of its tools: {', '.join(str(n) for n in sorted(tools))}")
-    smallest = min(t.radius for t in tools.values())
     target = float(sheet["scallop_height"])
-    spacing = settings.spacing or default_spacing(smallest)
+    spacing = settings.spacing or default_spacing(grid_radius(sheet, tools))
     stock = make_stock(stock_shape, spacing)
     spacing = stock.spacing
     initial = stock.volume()
