@@ -40,11 +40,13 @@ def timed(arguments: list, env: dict) -> dict:
     with tempfile.NamedTemporaryFile("r", suffix=".time") as clock:
         done = subprocess.run(["/usr/bin/time", "-f", "%e %U %S %M", "-o", clock.name, str(DSCARVER),
                                *map(str, arguments)], capture_output=True, text=True, env=env)
-        if done.returncode not in (0, 3):
-            sys.exit(f"dscarver {arguments[0]} failed ({done.returncode}): {done.stderr[-2000:]}")
         wall, user, system, peak_kb = clock.read().split()[-4:]
+    failed = None
+    if done.returncode not in (0, 3):       # a refusal is a result of the table: its message is the row
+        lines = [line for line in done.stderr.splitlines() if line.startswith("dscarver: error")]
+        failed = (lines or [f"exit status {done.returncode}"])[-1]
     return {"wall": float(wall), "cpu": float(user) + float(system), "peak_mb": int(peak_kb) / 1024,
-            "stdout": done.stdout}
+            "stdout": done.stdout, "failed": failed}
 
 
 def split_mesh(source: Path, n: int, work: Path) -> Path:
@@ -61,6 +63,8 @@ def split_mesh(source: Path, n: int, work: Path) -> Path:
 def carve_row(label: str, path: Path, work: Path, env: dict, size: float, *extra) -> dict:
     out = work / label
     clock = timed(["carve", path, "--scale-to", size, "--out", out, "--force", "--max-unfinished", 100, *extra], env)
+    if clock["failed"]:
+        return {"label": label, **clock, "faces": None, "report": None, "lines": 0}
     report = json.loads((out / f"{path.stem}-report.json").read_text())
     lines = sum(sum(1 for _ in open(p)) for p in out.glob("*.nc"))
     return {"label": label, **clock, "faces": None, "report": report, "lines": lines}
@@ -94,6 +98,8 @@ def main():
         with tempfile.TemporaryDirectory() as kept:
             warm = {**os.environ, "DSCARVER_CACHE": kept}
             first = timed(["setups", source, "--scale-to", common.SIZE_MM], warm)
+            if first["failed"]:
+                sys.exit(f"dscarver setups failed: {first['failed']}")
             row = carve_row("bunny-60mm-reused", source, work, warm, common.SIZE_MM)
             row["faces"] = meshio.read_mesh(source).n_faces
             row["label"] += f" (after setups, {first['wall']:.1f} s)"
@@ -104,6 +110,10 @@ def main():
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         report = r["report"]
+        if report is None:
+            print(f"| {r['label']} | {r['faces']:,} | {r['wall']:.1f} | {r['cpu']:.1f} | {r['peak_mb'] / 1024:.2f} "
+                  f"| {r['failed']} |")
+            continue
         path_m = report["path_length_mm"] / 1000
         versus = f"{100 * (report['path_length_mm'] / base['report']['path_length_mm'] - 1):+.1f}%" if base else "-"
         stages = ", ".join(f"{k[:-2]} {v:.1f}" for k, v in report["timings_s"].items())
