@@ -249,3 +249,34 @@ def test_the_flat_field_is_the_distance_to_the_boundary_everywhere():
     inner = distance > 1.0
     assert np.abs(field.phi[inner] - distance[inner]).max() < 0.03 * 15.0
     assert field.phi.max() == pytest.approx(15.0, rel=0.03)
+
+
+def test_the_flutes_above_the_ball_are_held_clear_of_an_edge_wherever_it_stands_around_the_axis():
+    # A block's vertical edge 0.97 mm from the axis of a 2 mm ball, from 0.3 mm above its centre
+    # up: the ball is clear (1.015 mm), its flutes would cut 0.03 mm into the edge. The cutter
+    # locations' check sees it wherever around the axis the edge stands (the rays parallel to the
+    # axis, 8 around this ball, missed it between them: an edge parallel to them meets none); an
+    # edge 1 um outside the flutes is clear.
+    from dscarver_wb.core.finish.cutterlocation import bodies_free
+    from dscarver_wb.core.geometry.mesh import TriMesh
+    from dscarver_wb.core.geometry.spatial import RayScene
+
+    def corner_block(distance, angle):
+        out = np.array([np.cos(angle), np.sin(angle), 0.0])
+        u1 = np.array([np.cos(angle + np.pi / 4), np.sin(angle + np.pi / 4), 0.0])
+        u2 = np.array([np.cos(angle - np.pi / 4), np.sin(angle - np.pi / 4), 0.0])
+        base = [distance * out, distance * out + 5 * u1, distance * out + 5 * (u1 + u2), distance * out + 5 * u2]
+        V = np.array([p + [0, 0, z] for z in (0.3, 3.0) for p in base])
+        F = np.array([[0, 1, 2], [0, 2, 3], [4, 6, 5], [4, 7, 6], [0, 5, 1], [0, 4, 5], [1, 6, 2], [1, 5, 6],
+                      [2, 7, 3], [2, 6, 7], [3, 4, 0], [3, 7, 4]])
+        return TriMesh(V, F, "corner")
+
+    cutter = Cutter.ball_end(2.0)
+    up, centre = np.array([0.0, 0.0, 1.0]), np.zeros((1, 3))
+    for angle in np.radians(np.linspace(0.0, 45.0, 10)):
+        inside = corner_block(0.97, angle)
+        near = NearestPoints(inside)
+        assert near.nearest(centre)[0][0] > 1.0                                    # the ball is clear
+        assert not bodies_free(RayScene(inside), cutter, up, surface=near)(centre)[0]
+        outside = corner_block(1.001, angle)
+        assert bodies_free(RayScene(outside), cutter, up, surface=NearestPoints(outside))(centre)[0]

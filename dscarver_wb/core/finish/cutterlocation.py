@@ -7,13 +7,18 @@ to exactly R from the part (drop-cutter contact, as FreeCAD's 3D Surface does wi
 Between consecutive locations the straight move is sampled every 0.03 mm; where it dips more
 than 2 microns below R the deepest sample becomes a location of its own, moved out the same way;
 a move from under an overhang up over it has its lower end raised instead. The shank and holder are
-checked by rays (the accessibility probe); a location where they would touch is lifted along the
-axis until they are free. How far each location ended above its ideal centre is kept: lifts beyond
+checked by rays (the accessibility probe). The flutes above the ball's equator cut, and rays
+parallel to the axis never meet an edge parallel to them between two rays (a 2 mm ball's 8 rays
+let its flutes 0.040 mm into the bunny): so they are checked exactly, by the part's distance
+from points up their axis, stepped as far as each distance proves clear (flutes_clear): they
+may cut at most 2 MOVE_TOLERANCE. A location where any body would touch is lifted along the axis
+until they are free. How far each location ended above its ideal centre is kept: lifts beyond
 the tolerance are reported (material left), never hidden.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -140,7 +145,7 @@ def locate(contacts: np.ndarray, normals: np.ndarray, axis, cutter: Cutter, surf
     axis = axis / np.linalg.norm(axis)
     R = cutter.ball_radius
     ideal = contacts + R * normals
-    free = bodies_free(scene, cutter, axis, clearance)
+    free = bodies_free(scene, cutter, axis, clearance, surface)
     escape = surface.diagonal + 2 * R   # a lift past the whole part always frees
     centres = _to_contact(surface, ideal, axis, R, escape)
     blocked = _lift_free(free, centres, axis, escape)
@@ -289,10 +294,11 @@ def _lift_free(free, centres, axis, escape) -> np.ndarray:
     return blocked
 
 
-def bodies_free(scene: RayScene, cutter: Cutter, axis, clearance: float = 0.02):
+def bodies_free(scene: RayScene, cutter: Cutter, axis, clearance: float = 0.02, surface: NearestPoints | None = None):
     """centres -> (n,) bool: the cutter's bodies above the ball, along `axis`, meet nothing with
     the ball centred there (rays from just above the ball's equator, so that the contact itself
-    does not count)."""
+    does not count), and, given the part's `surface`, its flutes stand clear of it exactly
+    (flutes_clear)."""
     probe = CutterProbe(scene, cutter, clearance)
     axis = np.asarray(axis, dtype=np.float64)
     if np.linalg.norm(axis) != 1.0:
@@ -303,6 +309,49 @@ def bodies_free(scene: RayScene, cutter: Cutter, axis, clearance: float = 0.02):
         if not len(centres):
             return np.zeros(0, dtype=bool)
         shape = np.shape(centres)
-        return probe.free(np.ascontiguousarray(centres), *(np.ascontiguousarray(np.broadcast_to(v, shape))
-                                                           for v in (axis, e1, e2)))
+        clear = probe.free(np.ascontiguousarray(centres), *(np.ascontiguousarray(np.broadcast_to(v, shape))
+                                                            for v in (axis, e1, e2)))
+        if surface is not None:
+            clear &= flutes_clear(surface, centres, axis, cutter)
+        return clear
     return free
+
+
+def flutes_clear(surface: NearestPoints, centres: np.ndarray, axis: np.ndarray, cutter: Cutter,
+                 tolerance: float = MOVE_TOLERANCE) -> np.ndarray:
+    """(n,) bool: no part point lies within R - 2 `tolerance` of the flutes' axis (from the ball's
+    centre to the flutes' top), i.e. the flutes cut at most that far into the part. Only where
+    the part comes within the ball around the flutes' middle that holds them all, the axis is
+    walked up: a sample at distance D from the part clears every height within sqrt(D^2 - (R -
+    2 t)^2) of it (a part point closer to the axis there would be closer than D to the sample),
+    so the steps are long where the part is far and sqrt(4 R t) where it touches; a sample closer
+    than R - t is a cut (see the module doc)."""
+    R = cutter.ball_radius
+    length = cutter.flute_length - R
+    centres = np.asarray(centres, dtype=np.float64).reshape(-1, 3)
+    clear = np.ones(len(centres), dtype=bool)
+    if length <= 0 or not len(centres):
+        return clear
+    near = surface.nearest(centres + 0.5 * length * axis)[0]
+    active = np.flatnonzero(near < np.hypot(0.5 * length, R))
+    height = np.zeros(len(centres))
+    floor = R - 2.0 * tolerance
+    for _ in range(int(math.ceil(length / math.sqrt(2.0 * R * tolerance))) + 2):
+        if not len(active):
+            break
+        distance = surface.nearest(centres[active] + height[active, None] * axis)[0]
+        cut = distance < R - tolerance
+        clear[active[cut]] = False
+        height[active] += np.sqrt(np.maximum(distance ** 2 - floor ** 2, 0.0))
+        active = active[~cut & (height[active] <= length)]
+    return clear
+    near = surface.nearest(centres + 0.5 * length * axis)[0]
+    suspect = np.flatnonzero(near < np.hypot(0.5 * length, R))
+    step = length / math.ceil(length / math.sqrt(8.0 * R * tolerance))
+    for height in np.arange(step, length + 0.5 * step, step):
+        suspect = suspect[clear[suspect]]
+        if not len(suspect):
+            break
+        distance = surface.nearest(centres[suspect] + height * axis)[0]
+        clear[suspect[distance < R - tolerance]] = False
+    return clear
