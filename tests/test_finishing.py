@@ -277,6 +277,6 @@ def test_the_flutes_above_the_ball_are_held_clear_of_an_edge_wherever_it_stands_
         inside = corner_block(0.97, angle)
         near = NearestPoints(inside)
         assert near.nearest(centre)[0][0] > 1.0                                    # the ball is clear
-        assert not bodies_free(RayScene(inside), cutter, up, surface=near)(centre)[0]
+        assert not bodies_free(RayScene(inside), near, cutter, up)(centre)[0]
         outside = corner_block(1.001, angle)
-        assert bodies_free(RayScene(outside), cutter, up, surface=NearestPoints(outside))(centre)[0]
+        assert bodies_free(RayScene(outside), NearestPoints(outside), cutter, up)(centre)[0]

@@ -121,7 +121,7 @@ class ResultFeature(Stateless):
         self.reused = False
         try:
             function, args = self.core_call(obj)
-            key = self.digest(obj, function, args)
+            key = self.digest(obj, function, args) if cache.folder() else ""   # no cache: nothing to key
             if self._read_kept(obj, key):
                 return
             result = function(*args, progress=lambda stage, fraction: progress.report(f"{obj.Label}: {stage}",

@@ -145,7 +145,7 @@ def locate(contacts: np.ndarray, normals: np.ndarray, axis, cutter: Cutter, surf
     axis = axis / np.linalg.norm(axis)
     R = cutter.ball_radius
     ideal = contacts + R * normals
-    free = bodies_free(scene, cutter, axis, clearance, surface)
+    free = bodies_free(scene, surface, cutter, axis, clearance)
     escape = surface.diagonal + 2 * R   # a lift past the whole part always frees
     centres = _to_contact(surface, ideal, axis, R, escape)
     blocked = _lift_free(free, centres, axis, escape)
@@ -294,10 +294,10 @@ def _lift_free(free, centres, axis, escape) -> np.ndarray:
     return blocked
 
 
-def bodies_free(scene: RayScene, cutter: Cutter, axis, clearance: float = 0.02, surface: NearestPoints | None = None):
+def bodies_free(scene: RayScene, surface: NearestPoints, cutter: Cutter, axis, clearance: float = 0.02):
     """centres -> (n,) bool: the cutter's bodies above the ball, along `axis`, meet nothing with
-    the ball centred there (rays from just above the ball's equator, so that the contact itself
-    does not count), and, given the part's `surface`, its flutes stand clear of it exactly
+    the ball centred there: the shank and holder by rays from just above the ball's equator (so
+    that the contact itself does not count), the flutes exactly against the part's `surface`
     (flutes_clear)."""
     probe = CutterProbe(scene, cutter, clearance)
     axis = np.asarray(axis, dtype=np.float64)
@@ -311,8 +311,8 @@ def bodies_free(scene: RayScene, cutter: Cutter, axis, clearance: float = 0.02, 
         shape = np.shape(centres)
         clear = probe.free(np.ascontiguousarray(centres), *(np.ascontiguousarray(np.broadcast_to(v, shape))
                                                             for v in (axis, e1, e2)))
-        if surface is not None:
-            clear &= flutes_clear(surface, centres, axis, cutter)
+        alive = np.flatnonzero(clear)          # the flutes only where the rays found nothing
+        clear[alive] = flutes_clear(surface, np.asarray(centres)[alive], axis, cutter)
         return clear
     return free
 

@@ -320,7 +320,7 @@ def _located_path(surface: TriMesh, runs: list, gaps, fits, vertex_tree, project
     normals_all[~locations.inserted] = contact_normals      # inserted locations are kept anyway
     keep = chords.kept_locations(locations.tips, normals_all, locations.runs, locations.inserted,
                                  settings.chord_share * settings.scallop, settings.chord_side_share * settings.scallop)
-    keep, clearance = keep_clear(locations, keep, near, R, bodies_free(scene, cutter, axis, surface=near))
+    keep, clearance = keep_clear(locations, keep, near, R, bodies_free(scene, near, cutter, axis))
     clock.timings["total"] = clock.total
     flat = flat_gap(R, settings.scallop)
     return FinishingPath(np.asarray(axis, float), contacts, contact_normals, locations, surface,
