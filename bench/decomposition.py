@@ -26,7 +26,7 @@ PAPER = {"rabbit": (2, 4, 14.2, 17.5), "squirrel": (2, 5, 17.5, 21.0), "bunny": 
 def main():
     args = common.arguments("one picture per mesh: patches and setups").parse_args()
     cutter, settings = Cutter.ball_end(4.0), AccessibilitySettings()
-    print(f"cutter: {cutter.describe()}; {settings.cell_count} cells, {settings.direction_count} directions, "
+    print(f"cutter: {cutter.describe()}; {settings.cell_count or 'area-scaled'} cells, {settings.direction_count} directions, "
           f"{settings.orientation_count} orientations; exact cover, 6 alternatives, alpha 100")
     header = (f"{'mesh':10s} {'#A':>3s} {'#P':>3s} {'greedy':>6s} {'exact':>7s} {'t_A':>6s} {'t_P':>6s} | "
               f"{'paper':>7s} {'t_A':>5s} {'t_P':>5s} {'target':>6s} | {'cover s':>7s} {'patch s':>7s} "

@@ -50,7 +50,7 @@ import numpy as np
 from . import report
 from .app import progress
 from .app.partmesh import load_part
-from .core.access.accessibility import AccessibilitySettings
+from .core.access.accessibility import CELL_AREA, MIN_CELLS, AccessibilitySettings
 from .core.access.cutter import Cutter
 from .core.choices import KINEMATICS, PATTERNS, POSTS, SAMPLINGS, SOLVERS, ZIGZAG_STEPOVERS
 from .core.errors import DSCarverError, InputError, Interrupted
@@ -543,6 +543,7 @@ RATE = number(0.0)                           # a positive feed, speed or acceler
 ANGLE = number(0.0, 180.0, unit=" deg")
 COUNT = number(1, above=False, integer=True)
 ROUNDS = number(0, above=False, integer=True)
+COUNT_OR_AUTO = ROUNDS      # 0 asks for the default rule
 
 
 def add_machine_arguments(command) -> None:
@@ -763,8 +764,9 @@ def add_accessibility_arguments(command) -> None:
     command.add_argument("--holder-diameter", type=GAP, default=CUTTER.holder_diameter, metavar="MM",
                          help="default: no holder")
     command.add_argument("--holder-length", type=GAP, default=CUTTER.holder_length, metavar="MM")
-    command.add_argument("--cells", type=COUNT, default=ACCESS.cell_count,
-                         help=f"surface cells (default {ACCESS.cell_count})")
+    command.add_argument("--cells", type=COUNT_OR_AUTO, default=ACCESS.cell_count,
+                         help=f"surface cells (default 0: one per {CELL_AREA:g} x the ball radius squared "
+                              f"of surface, at least {MIN_CELLS})")
     command.add_argument("--directions", type=COUNT, default=ACCESS.direction_count,
                          help=f"tool directions (default {ACCESS.direction_count})")
     command.add_argument("--orientations", type=COUNT, default=ACCESS.orientation_count,

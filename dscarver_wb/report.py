@@ -138,7 +138,8 @@ def carve(report: dict, out_dir: str, written: list) -> str:
     for patch in report["patch_list"]:
         lines.append(f"  {patch['job']:8s} {patch['name']:28s} {patch['area_mm2']:8.1f} mm^2  "
                      f"{patch['path_length_mm']:8.1f} mm  runs {patch['cutting_runs']}  "
-                     f"lifted {patch['lifted_area_mm2']:.1f} mm^2  unmachinable {patch['unmachinable_area_mm2']:.1f} mm^2")
+                     f"lifted {patch['lifted_area_mm2']:.1f} mm^2  unmachinable {patch['unmachinable_area_mm2']:.1f} mm^2"
+                     + (f"  in {patch['pieces']} pieces (memory)" if patch.get("pieces", 1) > 1 else ""))
     if len(report.get("tools", [])) > 1:
         lines += tools(report["tools"])
     if report.get("roughing"):

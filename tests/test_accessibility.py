@@ -147,7 +147,8 @@ def test_real_mesh_bunny():
      "as large as the whole part"),
     (lambda: Cutter.ball_end(0.0), InputError, "must be positive"),
     (lambda: Cutter(ball_radius=2.0, shank_diameter=-1.0), InputError, "must be positive"),
-    (lambda: AccessibilitySettings(cell_count=0), InputError, "at least 1"),
+    (lambda: AccessibilitySettings(cell_count=-1), InputError, "cannot be negative"),
+    (lambda: AccessibilitySettings(direction_count=0), InputError, "at least 1"),
     (lambda: AccessibilitySettings(tilt_limit=0.0), InputError, "tilt limit"),
 ])
 def test_bad_input_says_what_is_wrong(make, error, words):
@@ -161,3 +162,24 @@ def test_broken_mesh_is_refused():
     torn = TriMesh(sphere.vertices, sphere.faces[5:], "torn")
     with pytest.raises(MeshError):
         analyse(torn, Cutter.ball_end(4.0), COARSE)
+
+
+def test_the_default_cells_follow_the_area_and_the_ball_so_a_cell_stays_smaller_than_the_ball():
+    from dscarver_wb.core.access.accessibility import cell_count_for
+    from dscarver_wb.core.geometry.mesh import surface_area
+    from tests.conftest import shared_mesh
+
+    R = Cutter.ball_end(4.0).ball_radius
+    at_60 = surface_area(shared_mesh("bunny").vertices, shared_mesh("bunny").faces)
+    at_300 = surface_area(shared_mesh("bunny", 300.0).vertices, shared_mesh("bunny", 300.0).faces)
+    # The paper's setting keeps its 2000 cells on every shared mesh; five times the size holds
+    # 25 times as many, each as large as at 60 mm (about 2.3 mm across against the 4 mm ball).
+    for name in ("bunny", "kitten", "fertility", "maxplanck", "squirrel", "fandisk", "rabbit"):
+        mesh = shared_mesh(name)
+        assert cell_count_for(surface_area(mesh.vertices, mesh.faces), R) == 2000, name
+    cells = cell_count_for(at_300, R)
+    assert cells == pytest.approx(at_300 / (1.07 * R * R), abs=1) and cells > 24 * 2000 * 0.99
+    assert at_300 / cells == pytest.approx(at_60 / 2000, rel=0.01)
+    # A smaller ball asks for smaller cells; a count given is the count used.
+    assert cell_count_for(at_60, 1.0) > 4 * 1900
+    assert cell_count_for(at_60, R, requested=400) == 400

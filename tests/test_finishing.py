@@ -234,6 +234,28 @@ def test_a_patch_too_fine_for_memory_is_refused_naming_the_patch():
     assert square.name in str(refused.value) and "larger scallop" in str(refused.value)
 
 
+def test_a_patch_larger_than_memory_allows_is_finished_in_pieces_whose_seams_hold_the_target(flat):
+    from dscarver_wb.core.geometry.topology import edge_table
+    surface, whole = flat
+    refined = len(whole.surface.faces)
+    result = finish_surface(surface, [0, 0, 1], BALL, FinishSettings(scallop=SCALLOP), face_budget=refined // 3)
+    assert result.pieces >= 3 and 1 <= result.cutting_runs <= result.pieces
+    assert len(result.entry_heights) == result.cutting_runs and len(result.link_heights) == result.cutting_runs - 1
+    assert result.length <= 1.3 * whole.length     # the overlaps, large on a 20 mm square
+    # Every piece has its own border pass half a gap in from the cut: along the seams the
+    # scallop is as low as inside the pieces.
+    table = edge_table(result.surface.faces)
+    rims = result.surface.vertices[np.unique(table.edges[table.boundary])]
+    seams = rims[np.all((rims[:, :2] > 1.5) & (rims[:, :2] < 18.5), axis=1)]
+    assert len(seams) > 50
+    near_seam = simulated(surface, result, inset=lambda p: (cKDTree(seams).query(p)[0] < 1.0)
+                          & np.all((p[:, :2] > 1.5) & (p[:, :2] < 18.5), axis=1))
+    stats = near_seam.stats()
+    assert stats["within_1.1_target"] >= 0.97, stats
+    assert near_seam.max_gouge < 1e-3
+    assert simulated(surface, result).stats()["within_1.1_target"] >= 0.95
+
+
 def test_the_flat_field_is_the_distance_to_the_boundary_everywhere():
     # The passes deep inside a patch are as far apart as those near its rim: the field keeps
     # growing at the flat rate right to the middle of a 30 mm disc.

@@ -22,7 +22,7 @@ import math
 
 import FreeCAD
 
-from ..core.access.accessibility import Accessibility, AccessibilitySettings, analyse
+from ..core.access.accessibility import CELL_AREA, MIN_CELLS, Accessibility, AccessibilitySettings, analyse
 from ..core.access.cutter import Cutter
 from ..core.choices import SAMPLINGS
 from ..core.errors import InputError
@@ -51,7 +51,8 @@ INPUTS = [
     ("App::PropertyLength", "StockAllowance", "Cutter",
      "Stock still standing on the part when it is finished (the roughing's allowance): shank and holder "
      "are kept this far from the part", 0.0),
-    ("App::PropertyInteger", "CellCount", "Sampling", "Number of surface cells (Voronoi cells)", _SETTINGS.cell_count),
+    ("App::PropertyInteger", "CellCount", "Sampling", f"Number of surface cells (Voronoi cells); 0: one per {CELL_AREA:g} x the ball radius squared of surface, "
+     f"at least {MIN_CELLS}", _SETTINGS.cell_count),
     ("App::PropertyInteger", "DirectionCount", "Sampling", "Tool directions tried at each cell", _SETTINGS.direction_count),
     ("App::PropertyInteger", "OrientationCount", "Sampling", "Candidate object orientations", _SETTINGS.orientation_count),
     ("App::PropertyEnumeration", "OrientationSampling", "Sampling",

@@ -548,7 +548,7 @@ def _write_staged(carving: Carving, stage: str, names: ResultNames, listener, sc
                             **_pattern_of(op),
                             "tool": int(getattr(op.ToolController, "ToolNumber", 1)),
                             "path_length_mm": r["path_length_mm"],
-                            "cutting_runs": r["cutting_runs"], "points": r["points"],
+                            "cutting_runs": r["cutting_runs"], "pieces": r.get("pieces", 1), "points": r["points"],
                             "area_mm2": r["area_mm2"], "unmachinable_area_mm2": r["unmachinable_area_mm2"],
                             "lifted_area_mm2": r["lifted_area_mm2"], "max_lift_mm": r["max_lift_mm"],
                             "gap_range_mm": r["gap_range_mm"], "timings_s": r["timings"]})

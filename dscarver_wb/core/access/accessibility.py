@@ -1,7 +1,10 @@
 """Accessibility: which surface cells a real ball-end cutter reaches, and from which orientations.
 
 The paper's section 4 ("Accessibility cones", "Point accessibility", "Cell accessibility"):
-1. The surface is cut into N intrinsic Voronoi cells (cells.voronoi_cells).
+1. The surface is cut into N intrinsic Voronoi cells (cells.voronoi_cells), N from the ball: one
+   cell per CELL_AREA R^2 of surface, at least MIN_CELLS (cell_count_for), so a cell stays
+   smaller than the ball on a part of any size (2000 on every shared mesh at 60 mm with the
+   4 mm ball; a fixed 2000 on the bunny at 300 mm made cells 12 mm across).
 2. Every cell is probed at its site and at its corners, the vertices of the cell mesh where three or
    more cells meet. Voronoi cells are small (about 2.4 mm across on a 60 mm bunny with 2000 cells,
    less than the 4 mm ball), their corners are the points farthest from the site and lie about a
@@ -66,11 +69,24 @@ HOLE_REASON = 4
 SHARP_EDGE_REASON = 5
 
 
+MIN_CELLS = 2000        # the paper-setting count, kept where the area asks for fewer
+CELL_AREA = 1.07        # R^2 of surface per cell: the 60 mm bunny, the largest of the shared
+                        # meshes at 60 mm (8529 mm^2), holds 2000 cells for the 4 mm ball
+
+
+def cell_count_for(area: float, ball_radius: float, requested: int = 0) -> int:
+    """The cells of a surface of `area` mm^2 for a ball of `ball_radius`: `requested` when given
+    (non-zero), else one per CELL_AREA R^2, at least MIN_CELLS."""
+    if requested:
+        return int(requested)
+    return max(MIN_CELLS, int(math.ceil(area / (CELL_AREA * ball_radius ** 2))))
+
+
 @dataclass(frozen=True)
 class AccessibilitySettings:
     """How the accessibility analysis samples the surface, the tool directions and the object
     orientations, and the machine's angle limits."""
-    cell_count: int = 2000
+    cell_count: int = 0              # surface cells; 0: from the area and the ball (cell_count_for)
     direction_count: int = 1000      # tool directions tried at every probe
     orientation_count: int = 1000    # candidate object orientations
     sampling: str = "uniform"        # of the orientations: "uniform" (Fibonacci) or "random"
@@ -84,7 +100,10 @@ class AccessibilitySettings:
                                      # its stock): the cutter comes from its front side only
 
     def __post_init__(self):
-        for name in ("cell_count", "direction_count", "orientation_count"):
+        if self.cell_count < 0:
+            raise InputError(f"cell count cannot be negative, got {self.cell_count}", None,
+                             "give a positive count, or 0 for one cell per ball-sized area")
+        for name in ("direction_count", "orientation_count"):
             if getattr(self, name) < 1:
                 raise InputError(f"{name.replace('_', ' ')} must be at least 1, got {getattr(self, name)}",
                                  None, "give a positive count")
@@ -488,7 +507,9 @@ def analyse(mesh: TriMesh, cutter: Cutter, settings: AccessibilitySettings = Acc
     lap("check")
     report("cells", 0.0)
     if cells is None:
-        cells = voronoi_cells(mesh, settings.cell_count, settings.seed)
+        count = cell_count_for(float(face_areas(mesh.vertices, mesh.faces).sum()), cutter.ball_radius,
+                               settings.cell_count)
+        cells = voronoi_cells(mesh, count, settings.seed)
     lap("cells")
     probes = probe_points(cells)
     R = cutter.ball_radius

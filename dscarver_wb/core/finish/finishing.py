@@ -31,13 +31,15 @@ from ..geometry.mesh import TriMesh, barycentric_points, edge_lengths, face_area
 from ..geometry.remesh import clip_to_level, split_into
 from ..geometry.spatial import NearestPoints, RayScene
 from ..geometry.topology import edge_table, face_adjacency, face_components
-from . import chords, contourparallel, fermat, heat, isolines, links, pathrefine, zigzag
+from . import budget as memory, chords, contourparallel, fermat, heat, isolines, links, pathrefine, zigzag
 from .cutterlocation import MOVE_TOLERANCE, CutterLocations, bodies_free, keep_clear, locate, lowest_lift
+from .joining import LINK_REACH, LINK_RISE, merge_paths, surface_links
 from .scallop import check_scallop, flat_gap
 
 RETRACT_MARGIN = 1.0    # mm beside the cutter's widest body a retraction's traverse must clear
 RAPID_CLEARANCE = 2.0   # mm at least between the ball and the part where a rapid descent ends
-MAX_REFINED_FACES = 3_000_000
+MAX_PIECES = 16         # a patch is finished in at most this many pieces that fit in memory
+SPLIT_SHARE = 0.8       # pieces are cut to this share of the budget: their overlap fits in the rest
 
 
 @dataclass(frozen=True)
@@ -117,6 +119,7 @@ class FinishingPath:
                                     # axis over its entry where the ball is RAPID_CLEARANCE from the
                                     # part (the rapid descent ends no lower), mm
     timings: dict = field(default_factory=dict)
+    pieces: int = 1                 # the patch finished in this many pieces, each within memory
 
     def keeping(self, keep: np.ndarray, clearance: float | None = None) -> "FinishingPath":
         """The path with only the locations where `keep` (bool per location) holds, their contact
@@ -152,7 +155,7 @@ class FinishingPath:
                 "max_lift_mm": self.max_lift, "collision_lifts": self.locations.collision_lifts,
                 "min_clearance_mm": self.locations.min_clearance,
                 "refine_iterations": self.refine_iterations, "widest_spacing": self.widest,
-                "narrowest_spacing": self.narrowest, "timings": dict(self.timings)}
+                "narrowest_spacing": self.narrowest, "pieces": self.pieces, "timings": dict(self.timings)}
 
 
 def submesh(V: np.ndarray, F: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -184,19 +187,25 @@ class SurfaceProjector:
         return closest, n
 
 
-def _refine_patch(V, F, edge: float, name: str | None = None):
-    """Each face split n x n, n the least whole number that brings most edges (3 in 4) below
-    `edge` (so the face count grows by n^2, not by powers of 4), carrying normals and curvature
-    tensors computed on the unrefined patch (a refined flat facet has no curvature of its own).
-    Returns the refined arrays and n."""
+def _splits(V, F, edge: float) -> int:
+    """The least whole n that brings most edges (3 in 4) of (V, F) below `edge` when each face is
+    split n x n."""
+    return int(max(1, np.ceil(np.percentile(edge_lengths(V, F), 75) / edge))) if len(F) else 1
+
+
+def _refine_patch(V, F, edge: float, name: str | None = None, budget: int | None = None):
+    """Each face split n x n (_splits: the face count grows by n^2, not by powers of 4), carrying
+    normals and curvature tensors computed on the unrefined patch (a refined flat facet has no
+    curvature of its own). More faces than `budget` (the machine's, core.finish.budget, by
+    default) is an InputError. Returns the refined arrays and n."""
+    splits = _splits(V, F, edge)
+    budget = memory.face_budget() if budget is None else budget
+    if len(F) * splits ** 2 > budget:
+        raise InputError(f"the patch would need {len(F) * splits ** 2:.3g} triangles at this scallop, more "
+                         f"than the {budget:.3g} this machine's memory allows at once", name,
+                         "finish it in pieces (finish_surface does) or accept a larger scallop height")
     curvature = principal_curvatures(V, F)
     attributes = np.hstack([V, curvature.normals, curvature.tensors.reshape(-1, 9)])
-    lengths = edge_lengths(V, F)
-    splits = int(max(1, np.ceil(np.percentile(lengths, 75) / edge))) if len(F) else 1
-    if len(F) * splits ** 2 > MAX_REFINED_FACES:
-        raise InputError(f"the patch would need {len(F) * splits ** 2:.3g} triangles at this scallop "
-                         f"(at most {MAX_REFINED_FACES:.0e})", name,
-                         "finish smaller patches (more cells) or accept a larger scallop height")
     attributes, F = split_into(attributes, F, splits)
     V = attributes[:, :3]
     normals = attributes[:, 3:6]
@@ -206,11 +215,15 @@ def _refine_patch(V, F, edge: float, name: str | None = None):
 
 
 def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSettings = FinishSettings(),
-                   part: TriMesh | None = None, progress=None, queries=None) -> FinishingPath:
+                   part: TriMesh | None = None, progress=None, queries=None,
+                   face_budget: int | None = None) -> FinishingPath:
     """The finishing path of `surface` (an open, connected patch) along the tool axis in the
     settings' pattern: one continuous iso-scallop Fermat spiral, or zigzag or contour-parallel
     runs; locations are checked against `part` (the whole part; the surface itself by default),
-    through `queries` = (NearestPoints, RayScene) of it when the caller already built them."""
+    through `queries` = (NearestPoints, RayScene) of it when the caller already built them.
+    A patch whose refinement would have more faces than `face_budget` (by default what this
+    machine's memory allows, core.finish.budget) is finished in pieces that fit, joined into
+    one path (FinishingPath.pieces says how many)."""
     clock = Stopwatch()
     lap = clock.lap
 
@@ -230,9 +243,17 @@ def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSetti
         raise InputError("the surface to finish is closed", surface.name,
                          "decompose the part into setups (dscarver carve) or give an open surface")
     flat = flat_gap(R, settings.scallop)
+    budget = memory.face_budget() if face_budget is None else int(face_budget)
+    growth = _splits(surface.vertices, surface.faces, settings.edge_ratio * flat) ** 2
+    if len(surface.faces) * growth > budget:
+        if growth > budget or len(surface.faces) * growth > MAX_PIECES * budget:
+            raise InputError(f"the patch would need {len(surface.faces) * growth:.3g} triangles at this scallop, "
+                             f"more than {MAX_PIECES} pieces of the {budget:.3g} this machine's memory allows at "
+                             "once", surface.name, "accept a larger scallop height")
+        return _finish_in_pieces(surface, axis, cutter, settings, part, queries, growth, budget, begin)
     begin("refining the patch", 0.0)
     V, F, normals, tensors, _ = _refine_patch(surface.vertices, surface.faces, settings.edge_ratio * flat,
-                                              surface.name)
+                                              surface.name, budget)
     lap("refine")
     project = SurfaceProjector(V, F, normals)
     vertex_tree = cKDTree(V)
@@ -267,6 +288,48 @@ def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSetti
                          "the patch lies under an overhang along its axis: choose another axis or setup")
     if entered is not path:
         entered.entry_heights = _entry_heights(near, entered.locations, entered.locations.run_slices(), axis, R)
+    return entered
+
+
+def _finish_in_pieces(surface: TriMesh, axis, cutter: Cutter, settings: FinishSettings, part, queries,
+                      growth: int, budget: int, begin) -> FinishingPath:
+    """finish_surface of a patch too large for `budget`: its pieces (core.finish.budget), each
+    grown over its neighbours' by a band a pass gap wide (whole rings of faces), finished one by
+    one and joined by feed links over the part where their ends are close, else by retractions
+    (core.finish.joining). Without the band the corners of the pieces where three meet keep the
+    cusps a ball leaves in a corner (91% of a seam's surface within 1.1 x the target on a flat
+    square, against 97% inside). A piece narrower than one pass is left (its area is counted
+    unmachinable)."""
+    pieces = memory.split_to_fit(surface.vertices, surface.faces, axis, growth, int(SPLIT_SHARE * budget))
+    rings = int(np.ceil(flat_gap(cutter.ball_radius, settings.scallop)
+                        / np.median(edge_lengths(surface.vertices, surface.faces))))
+    pieces = memory.grown(surface.faces, len(surface.vertices), pieces, max(1, rings))
+    part = part if part is not None else surface
+    queries = queries_of(part, queries)
+    areas = face_areas(surface.vertices, surface.faces)
+    paths, left = [], 0.0
+    for k, faces in enumerate(pieces):
+        begin(f"piece {k + 1} of {len(pieces)}", k / len(pieces))
+        V, F = submesh(surface.vertices, surface.faces, faces)
+        try:
+            paths.append(finish_surface(TriMesh(V, F, f"{surface.name}, piece {k + 1}"), axis, cutter, settings,
+                                        part, queries=queries, face_budget=budget))
+        except InputError:      # a sliver the cut left, narrower than a pass
+            left += float(areas[faces].sum())
+    if not paths:
+        raise InputError("no piece of the patch holds a pass", surface.name, "accept a larger scallop height")
+    R = cutter.ball_radius
+    corridor = retract_corridor(cutter)
+    joins = surface_links(paths, *queries, cutter, LINK_REACH * cutter.diameter, LINK_RISE * R,
+                          settings.point_spacing)
+    merged = merge_paths(paths, part.vertices, corridor, joins)
+    merged = replace(merged, unmachinable_area=merged.unmachinable_area + left, pieces=len(pieces))
+    entered = open_ends(merged, queries[0], R, corridor)
+    if entered is None:
+        raise InputError("no run of the patch can be entered along the tool axis", surface.name,
+                         "the patch lies under an overhang along its axis: choose another axis or setup")
+    entered.entry_heights = _entry_heights(queries[0], entered.locations, entered.locations.run_slices(),
+                                           entered.axis, R)
     return entered
 
 
