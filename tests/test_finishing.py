@@ -239,8 +239,10 @@ def test_a_patch_larger_than_memory_allows_is_finished_in_pieces_whose_seams_hol
     surface, whole = flat
     refined = len(whole.surface.faces)
     result = finish_surface(surface, [0, 0, 1], BALL, FinishSettings(scallop=SCALLOP), face_budget=refined // 3)
-    assert result.pieces >= 3 and 1 <= result.cutting_runs <= result.pieces
-    assert len(result.entry_heights) == result.cutting_runs and len(result.link_heights) == result.cutting_runs - 1
+    # Each piece's spiral is spliced into the piece it hangs from: the patch is still one run.
+    assert result.pieces >= 3 and result.cutting_runs == 1
+    assert len(result.entry_heights) == 1 and result.link_heights == []
+    assert np.abs(result.locations.tips[:, 2]).max() < 1e-3      # the links ride on the square
     assert result.length <= 1.3 * whole.length     # the overlaps, large on a 20 mm square
     # Every piece has its own border pass half a gap in from the cut: along the seams the
     # scallop is as low as inside the pieces.

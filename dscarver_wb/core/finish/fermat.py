@@ -201,12 +201,13 @@ class _Builder:
 
 
 def connect(loops: list[Loop], F: np.ndarray, values: np.ndarray, offset: float, step: float,
-            count: int, width: float) -> Spiral:
+            count: int, width: float, entry: np.ndarray | None = None) -> Spiral:
     """One path through all `loops` (isolines of `values` at offset + j step on faces F);
-    `width` is the pass spacing, the size of every cut."""
+    `width` is the pass spacing, the size of every cut. Its two ends lie side by side on the
+    outermost loop, where it turns least, or nearest `entry` when given."""
     region = band_regions(F, values, offset, step, count)
     root, children = contour_tree(loops, region)
     builder = _Builder(loops, children, width)
-    points = builder.build(root, None, None)
+    points = builder.build(root, None if entry is None else np.asarray(entry, float), None)
     branches = sum(1 for c in children if len(c) >= 2)
     return Spiral(points, len(loops), builder.chains, branches)

@@ -27,13 +27,13 @@ from ..errors import InputError
 from ..timing import Stopwatch
 from ..geometry.curvature import principal_curvatures
 from ..geometry.features import edge_distance, planar_regions, sharp_inside_edges
-from ..geometry.mesh import TriMesh, barycentric_points, edge_lengths, face_areas
+from ..geometry.mesh import TriMesh, barycentric_points, edge_lengths, face_areas, face_centroids
 from ..geometry.remesh import clip_to_level, split_into
 from ..geometry.spatial import NearestPoints, RayScene
 from ..geometry.topology import edge_table, face_adjacency, face_components
 from . import budget as memory, chords, contourparallel, fermat, heat, isolines, links, pathrefine, zigzag
 from .cutterlocation import MOVE_TOLERANCE, CutterLocations, bodies_free, keep_clear, locate, lowest_lift
-from .joining import LINK_REACH, LINK_RISE, merge_paths, surface_links
+from .joining import LINK_REACH, LINK_RISE, merge_paths, spliced, surface_links
 from .scallop import check_scallop, flat_gap
 
 RETRACT_MARGIN = 1.0    # mm beside the cutter's widest body a retraction's traverse must clear
@@ -216,14 +216,15 @@ def _refine_patch(V, F, edge: float, name: str | None = None, budget: int | None
 
 def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSettings = FinishSettings(),
                    part: TriMesh | None = None, progress=None, queries=None,
-                   face_budget: int | None = None) -> FinishingPath:
+                   face_budget: int | None = None, entry=None) -> FinishingPath:
     """The finishing path of `surface` (an open, connected patch) along the tool axis in the
     settings' pattern: one continuous iso-scallop Fermat spiral, or zigzag or contour-parallel
     runs; locations are checked against `part` (the whole part; the surface itself by default),
     through `queries` = (NearestPoints, RayScene) of it when the caller already built them.
     A patch whose refinement would have more faces than `face_budget` (by default what this
     machine's memory allows, core.finish.budget) is finished in pieces that fit, joined into
-    one path (FinishingPath.pieces says how many)."""
+    one path (FinishingPath.pieces says how many). A spiral's two ends lie nearest `entry`
+    when it is given."""
     clock = Stopwatch()
     lap = clock.lap
 
@@ -274,7 +275,8 @@ def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSetti
                                     progress=lambda f: begin("scallop field", 0.1 + 0.25 * f))
         gaps, fits = field_.gap, field_.fits
         lap("scallop field")
-        runs = _field_runs(V, F, field_, project, vertex_tree, settings, flat, stats, lap, begin, surface.name)
+        runs = _field_runs(V, F, field_, project, vertex_tree, settings, flat, stats, lap, begin, surface.name,
+                           entry)
 
     begin("cutter locations", 0.8)
     part = part if part is not None else surface
@@ -295,34 +297,37 @@ def _finish_in_pieces(surface: TriMesh, axis, cutter: Cutter, settings: FinishSe
                       growth: int, budget: int, begin) -> FinishingPath:
     """finish_surface of a patch too large for `budget`: its pieces (core.finish.budget), each
     grown over its neighbours' by a band a pass gap wide (whole rings of faces), finished one by
-    one and joined by feed links over the part where their ends are close, else by retractions
-    (core.finish.joining). Without the band the corners of the pieces where three meet keep the
-    cusps a ball leaves in a corner (91% of a seam's surface within 1.1 x the target on a flat
-    square, against 97% inside). A piece narrower than one pass is left (its area is counted
-    unmachinable)."""
-    pieces = memory.split_to_fit(surface.vertices, surface.faces, axis, growth, int(SPLIT_SHARE * budget))
-    rings = int(np.ceil(flat_gap(cutter.ball_radius, settings.scallop)
-                        / np.median(edge_lengths(surface.vertices, surface.faces))))
-    pieces = memory.grown(surface.faces, len(surface.vertices), pieces, max(1, rings))
+    one, and spliced into one run along a spanning tree of the pieces (core.finish.joining): each
+    piece's spiral ends nearest the middle of its seam with its parent. Without the band the
+    corners of the pieces where three meet keep the cusps a ball leaves in a corner (91% of a
+    seam's surface within 1.1 x the target on a flat square, against 97% inside). A piece
+    narrower than one pass is left (its area is counted unmachinable)."""
+    V0, F0 = surface.vertices, surface.faces
+    cores = memory.split_to_fit(V0, F0, axis, growth, int(SPLIT_SHARE * budget))
+    rings = int(np.ceil(flat_gap(cutter.ball_radius, settings.scallop) / np.median(edge_lengths(V0, F0))))
+    pieces = memory.grown(F0, len(V0), cores, max(1, rings))
+    children, entries = _piece_tree(V0, F0, cores, pieces)
     part = part if part is not None else surface
     queries = queries_of(part, queries)
-    areas = face_areas(surface.vertices, surface.faces)
+    areas = face_areas(V0, F0)
     paths, left = [], 0.0
     for k, faces in enumerate(pieces):
         begin(f"piece {k + 1} of {len(pieces)}", k / len(pieces))
-        V, F = submesh(surface.vertices, surface.faces, faces)
+        V, F = submesh(V0, F0, faces)
         try:
             paths.append(finish_surface(TriMesh(V, F, f"{surface.name}, piece {k + 1}"), axis, cutter, settings,
-                                        part, queries=queries, face_budget=budget))
+                                        part, queries=queries, face_budget=budget, entry=entries[k]))
         except InputError:      # a sliver the cut left, narrower than a pass
+            paths.append(None)
             left += float(areas[faces].sum())
-    if not paths:
+    if all(p is None for p in paths):
         raise InputError("no piece of the patch holds a pass", surface.name, "accept a larger scallop height")
     R = cutter.ball_radius
     corridor = retract_corridor(cutter)
-    joins = surface_links(paths, *queries, cutter, LINK_REACH * cutter.diameter, LINK_RISE * R,
+    sequence = spliced(paths, children, 0, flat_gap(R, settings.scallop))
+    joins = surface_links(sequence, *queries, cutter, LINK_REACH * cutter.diameter, LINK_RISE * R,
                           settings.point_spacing)
-    merged = merge_paths(paths, part.vertices, corridor, joins)
+    merged = merge_paths(sequence, part.vertices, corridor, joins)
     merged = replace(merged, unmachinable_area=merged.unmachinable_area + left, pieces=len(pieces))
     entered = open_ends(merged, queries[0], R, corridor)
     if entered is None:
@@ -331,6 +336,35 @@ def _finish_in_pieces(surface: TriMesh, axis, cutter: Cutter, settings: FinishSe
     entered.entry_heights = _entry_heights(queries[0], entered.locations, entered.locations.run_slices(),
                                            entered.axis, R)
     return entered
+
+
+def _piece_tree(V, F, cores: list, grown: list) -> tuple[list, list]:
+    """A spanning tree of the pieces from piece 0 (neighbours: a piece's grown faces reach the
+    other's own; the longest shared band first) as children per piece, and per piece the point
+    its spiral should end at: the middle of the band of its parent it grew over (None for 0)."""
+    owner = np.full(len(F), -1, np.int64)
+    for k, faces in enumerate(cores):
+        owner[faces] = k
+    centroids = face_centroids(V, F)
+    children, entries = [[] for _ in cores], [None] * len(cores)
+    seen, queue = {0}, [0]
+    while queue:
+        k = queue.pop(0)
+        shared = {}
+        for j in range(len(cores)):
+            if j not in seen:
+                band = grown[j][owner[grown[j]] == k]
+                if len(band):
+                    shared[j] = band
+        for j in sorted(shared, key=lambda j: (-len(shared[j]), j)):
+            band = centroids[shared[j]]
+            entries[j] = band[np.argmin(np.linalg.norm(band - band.mean(axis=0), axis=1))]
+            children[k].append(j)
+            seen.add(j)
+            queue.append(j)
+    # Pieces no band reaches (the cut left them apart) hang from piece 0, to follow it.
+    children[0] += [j for j in range(len(cores)) if j not in seen]
+    return children, entries
 
 
 def queries_of(part: TriMesh, queries=None) -> tuple:
@@ -473,10 +507,10 @@ def finish_pieces(surface: TriMesh, axis, cutter: Cutter, settings: FinishSettin
 
 
 def _field_runs(V, F, field_, project, vertex_tree, settings: FinishSettings, flat: float, stats: dict, lap,
-                begin, name: str | None) -> list:
+                begin, name: str | None, entry=None) -> list:
     """The field pattern's runs on a patch: its field's isolines half a pass in from the border and
-    a pass apart (one along the middle of a patch narrower than a pass), made one Fermat spiral or
-    contour rings; `stats` takes the pattern's counts."""
+    a pass apart (one along the middle of a patch narrower than a pass), made one Fermat spiral
+    (its ends nearest `entry` when given) or contour rings; `stats` takes the pattern's counts."""
     step = field_.flat_gap
     offset = 0.5 * step
     count = int(np.floor((field_.phi.max() - offset) / step)) + 1
@@ -491,7 +525,8 @@ def _field_runs(V, F, field_, project, vertex_tree, settings: FinishSettings, fl
         stats.update(passes=rings.loops, links=rings.links, loops=rings.loops)
         lap("contour passes")
         return rings.runs
-    return [_fermat_run(V, F, field_, loops, offset, step, count, project, vertex_tree, settings, stats, lap, begin)]
+    return [_fermat_run(V, F, field_, loops, offset, step, count, project, vertex_tree, settings, stats, lap, begin,
+                        entry)]
 
 
 def _piece_runs(V, F, normals, field_, settings: FinishSettings, flat: float) -> tuple[list, list]:
@@ -576,10 +611,12 @@ def _entry_heights(near: NearestPoints, locations: CutterLocations, ends, axis, 
     return [float(h) for h in (centres - radius * axis) @ axis]
 
 
-def _fermat_run(V, F, field_, loops, offset, step, count, project, vertex_tree, settings, stats, lap, begin):
-    """One connected Fermat spiral through the loops, refined on the surface."""
+def _fermat_run(V, F, field_, loops, offset, step, count, project, vertex_tree, settings, stats, lap, begin,
+                entry=None):
+    """One connected Fermat spiral through the loops (its ends nearest `entry` when given),
+    refined on the surface."""
     begin("fermat spiral", 0.35)
-    spiral = fermat.connect(loops, F, field_.phi, offset, step, count, step)
+    spiral = fermat.connect(loops, F, field_.phi, offset, step, count, step, entry)
     lap("fermat spiral")
     begin("refine path", 0.45)
 

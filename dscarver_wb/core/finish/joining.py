@@ -1,8 +1,12 @@
 """Paths along one axis joined into one: run after run, by a feed move over the part where two
 are close, by a retraction where they are not.
 
-Rest finishing joins the pieces of a patch this way, and a patch too large for memory is
-finished in pieces (core.finish.budget) joined the same way. A feed link from one path's last
+Rest finishing joins the pieces of a patch this way. A patch too large for memory is finished
+in pieces (core.finish.budget) that are spliced instead, as a Fermat spiral splices its branches
+(spliced): each piece's spiral has its two ends side by side near the seam with the piece it
+hangs from in a spanning tree of the pieces, and that piece's path is cut there, between its
+points nearest the two ends, and the spiral put in, two short links over the seam; so the patch
+stays one run. A feed link from one path's last
 contact to the next one's first is the chord between them pulled onto the part, its cutter
 locations checked as the runs' are (against the whole part, shank and holder freed); it is
 refused where the ball would rise too far over the part (over a ridge a retraction is better),
@@ -25,6 +29,96 @@ from .scallop import segment_samples
 FACING = 1e-6            # n . axis above this: the ball comes at the face from its front
 LINK_REACH = 4.0         # paths whose ends are at most this many ball diameters apart are joined on the surface
 LINK_RISE = 0.5          # ... unless the ball would rise more than this many radii over it
+SPLICE_SKIP = 3.0        # a piece is spliced where its parent's path between the points nearest
+                         # its two ends is at most this many passes long (else it follows after)
+
+
+def reversed_path(path):
+    """The FinishingPath run backwards, last location first."""
+    L = path.locations
+    runs = L.runs.max() - L.runs[::-1] if L.count else L.runs
+    locations = CutterLocations(L.centres[::-1], L.tips[::-1], L.lift[::-1], L.inserted[::-1], L.collision_lifts,
+                                L.min_clearance, runs)
+    return replace(path, contacts=path.contacts[::-1], normals=path.normals[::-1], locations=locations,
+                   link_heights=list(path.link_heights)[::-1], entry_heights=list(path.entry_heights)[::-1])
+
+
+def _segment(path, start: int, stop: int, first: bool):
+    """Locations [start, stop) of the path, as a path of their own (None when they hold no
+    contact); all but the `first` segment of a path carry no surface and no counts, so that
+    merge_paths counts each path once."""
+    keep = np.zeros(path.locations.count, bool)
+    keep[start:stop] = True
+    if not (keep & ~path.locations.inserted).any():
+        return None
+    order = np.concatenate([[0], np.cumsum(np.diff(path.locations.runs) != 0)])
+    heights = list(path.link_heights)[order[start]:order[stop - 1]]
+    part = replace(path.keeping(keep), link_heights=heights)
+    if first:
+        return part
+    empty = TriMesh(np.zeros((0, 3)), np.zeros((0, 3), np.int64), path.surface.name)
+    return replace(part, surface=empty, unmachinable_area=0.0, lifted_length=0.0, lifted_area=0.0, loops=0,
+                   chains=0, branches=0, passes=0, links=0, timings={})
+
+
+def _splice_place(centres, runs, along, first, last, skip: float):
+    """(i, j): the locations of a path nearest a spliced path's `first` and `last` ones, in one
+    run and at most `skip` of path apart (a spiral passes a spot on two neighbouring passes, and
+    the two ends must be taken from one), the closer of the two pairs found from either end, or
+    None when an end is farther than 2 `skip` from the path there."""
+    best = None
+    for a, b, swap in ((first, last, False), (last, first, True)):
+        i = int(np.argmin(np.linalg.norm(centres - a, axis=1)))
+        window = np.flatnonzero((runs == runs[i]) & (np.abs(along - along[i]) <= skip))
+        j = int(window[np.argmin(np.linalg.norm(centres[window] - b, axis=1))])
+        reach = (float(np.linalg.norm(centres[i] - a)), float(np.linalg.norm(centres[j] - b)))
+        if max(reach) <= 2 * skip and (best is None or sum(reach) < best[0]):
+            best = (sum(reach), (j, i) if swap else (i, j))
+    return None if best is None else best[1]
+
+
+def spliced(paths: list, children: list, root: int, width: float) -> list:
+    """The paths of a tree of pieces (`children[k]`: the pieces hanging from piece k) as one
+    sequence for merge_paths: each child's sequence put into its parent's path between the
+    parent's locations nearest the child's first and last ones (the child reversed when they come
+    the other way), where they are in one run at most SPLICE_SKIP `width`s of path apart and
+    clear of the other splices; a child that fits nowhere follows its parent's path."""
+    def sequence(k: int) -> list:
+        P = paths[k]
+        if P is None:
+            return [part for c in children[k] for part in sequence(c)]
+        centres, runs = P.locations.centres, P.locations.runs
+        along = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(centres, axis=0), axis=1))])
+        inserts, after = [], []
+        for c in children[k]:
+            child = sequence(c)
+            if not child:
+                continue
+            place = _splice_place(centres, runs, along, child[0].locations.centres[0],
+                                  child[-1].locations.centres[-1], SPLICE_SKIP * width)
+            if place is None:
+                after.append(child)
+                continue
+            i, j = place
+            if i > j:
+                child, (i, j) = [reversed_path(part) for part in child[::-1]], (j, i)
+            inserts.append((i, j, child))
+        out, position = [], 0
+        for i, j, child in sorted(inserts, key=lambda insert: insert[0]):
+            if i < position:                # overlaps the splice before it
+                after.append(child)
+                continue
+            out += _counted(P, position, i + 1, out) + child
+            position = j
+        out += _counted(P, position, P.locations.count, out)
+        return out + [part for child in after for part in child]
+
+    def _counted(P, start: int, stop: int, so_far: list) -> list:
+        # The first segment of P that holds a contact carries its surface and counts.
+        first = not any(part.surface is P.surface for part in so_far)
+        part = _segment(P, start, stop, first)
+        return [] if part is None else [part]
+    return sequence(root)
 
 
 def merge_paths(paths: list, part_vertices: np.ndarray, corridor: float, joins=None):
@@ -98,7 +192,8 @@ def surface_links(paths: list, near: NearestPoints, scene: RayScene, cutter: Cut
         start, end = paths[n].contacts[-1], paths[n + 1].contacts[0]
         length = float(np.linalg.norm(end - start))
         if 0 < length <= reach:
-            chord = start + np.linspace(0.0, 1.0, int(np.ceil(length / spacing)) + 1)[1:-1, None] * (end - start)
+            # At least the midpoint: ends closer than `spacing` are joined too.
+            chord = start + np.linspace(0.0, 1.0, max(3, int(np.ceil(length / spacing)) + 1))[1:-1, None] * (end - start)
             chords.append(chord)
             owner.append(np.full(len(chord), n))
     if not chords:
