@@ -33,7 +33,7 @@ from ..geometry.spatial import NearestPoints, RayScene
 from ..geometry.topology import edge_table, face_adjacency, face_components
 from . import budget as memory, chords, contourparallel, fermat, heat, isolines, links, pathrefine, zigzag
 from .cutterlocation import MOVE_TOLERANCE, CutterLocations, bodies_free, keep_clear, locate, lowest_lift
-from .joining import LINK_REACH, LINK_RISE, merge_paths, spliced, surface_links
+from .joining import LINK_REACH, SPLICE_RISE, merge_paths, spliced, surface_links
 from .scallop import check_scallop, flat_gap
 
 RETRACT_MARGIN = 1.0    # mm beside the cutter's widest body a retraction's traverse must clear
@@ -251,7 +251,7 @@ def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSetti
             raise InputError(f"the patch would need {len(surface.faces) * growth:.3g} triangles at this scallop, "
                              f"more than {MAX_PIECES} pieces of the {budget:.3g} this machine's memory allows at "
                              "once", surface.name, "accept a larger scallop height")
-        return _finish_in_pieces(surface, axis, cutter, settings, part, queries, growth, budget, begin)
+        return _finish_in_pieces(surface, axis, cutter, settings, part, queries, growth, budget, begin, entry)
     begin("refining the patch", 0.0)
     V, F, normals, tensors, _ = _refine_patch(surface.vertices, surface.faces, settings.edge_ratio * flat,
                                               surface.name, budget)
@@ -294,7 +294,7 @@ def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSetti
 
 
 def _finish_in_pieces(surface: TriMesh, axis, cutter: Cutter, settings: FinishSettings, part, queries,
-                      growth: int, budget: int, begin) -> FinishingPath:
+                      growth: int, budget: int, begin, entry=None) -> FinishingPath:
     """finish_surface of a patch too large for `budget`: its pieces (core.finish.budget), each
     grown over its neighbours' by a band a pass gap wide (whole rings of faces), finished one by
     one, and spliced into one run along a spanning tree of the pieces (core.finish.joining): each
@@ -307,6 +307,7 @@ def _finish_in_pieces(surface: TriMesh, axis, cutter: Cutter, settings: FinishSe
     rings = int(np.ceil(flat_gap(cutter.ball_radius, settings.scallop) / np.median(edge_lengths(V0, F0))))
     pieces = memory.grown(F0, len(V0), cores, max(1, rings))
     children, entries = _piece_tree(V0, F0, cores, pieces)
+    entries[0] = entry          # a piece of a piece ends where its own parent wants it
     part = part if part is not None else surface
     queries = queries_of(part, queries)
     areas = face_areas(V0, F0)
@@ -325,7 +326,7 @@ def _finish_in_pieces(surface: TriMesh, axis, cutter: Cutter, settings: FinishSe
     R = cutter.ball_radius
     corridor = retract_corridor(cutter)
     sequence = spliced(paths, children, 0, flat_gap(R, settings.scallop))
-    joins = surface_links(sequence, *queries, cutter, LINK_REACH * cutter.diameter, LINK_RISE * R,
+    joins = surface_links(sequence, *queries, cutter, LINK_REACH * cutter.diameter, SPLICE_RISE * R,
                           settings.point_spacing)
     merged = merge_paths(sequence, part.vertices, corridor, joins)
     merged = replace(merged, unmachinable_area=merged.unmachinable_area + left, pieces=len(pieces))

@@ -29,6 +29,8 @@ from .scallop import segment_samples
 FACING = 1e-6            # n . axis above this: the ball comes at the face from its front
 LINK_REACH = 4.0         # paths whose ends are at most this many ball diameters apart are joined on the surface
 LINK_RISE = 0.5          # ... unless the ball would rise more than this many radii over it
+SPLICE_RISE = 2.0        # radii a splice's link may rise over the part: it is a few passes long,
+                         # and a retraction over a fold narrower than the ball would rise higher
 SPLICE_SKIP = 3.0        # a piece is spliced where its parent's path between the points nearest
                          # its two ends is at most this many passes long (else it follows after)
 
