@@ -29,6 +29,14 @@ def pump(seconds=0.2):
         time.sleep(0.01)
 
 
+def pump_until(ready, seconds=20.0):
+    """Process events until ready() holds (a loaded machine builds a panel slower), at most `seconds`."""
+    end = time.time() + seconds
+    while not ready() and time.time() < end:
+        QtGui.QApplication.processEvents()
+        time.sleep(0.01)
+
+
 def main_window():
     return FreeCADGui.getMainWindow()
 
@@ -479,6 +487,7 @@ def step_carve(out):
     select(part)
     FreeCADGui.runCommand("DSCarver_Carve")
     pump(0.3)
+    pump_until(lambda: panels.current is not None)
     panel = panels.current
     out.update({"panel": type(panel).__name__})
     machine = panel.widgets["Machine"]

@@ -241,7 +241,7 @@ CASES = [
     (["carve", "{part}", "--feed", "inf"], 2, "argument --feed: inf is not a finite number"),
     (["carve", "{part}", "--ball-diameter", "-3"], 2, "must be more than 0 mm, got -3 mm"),
     (["carve", "{part}", "--scallop", "nan"], 2, "nan is not a finite number"),
-    (["carve", "{part}", "--cells", "0"], 2, "--cells: must be at least 1, got 0"),
+    (["carve", "{part}", "--cells", "-1"], 2, "--cells: must be at least 0, got -1"),
     (["carve", "{part}", "--out", "{part}"], 2, "is a file, not a folder"),
     (["carve", "{part}", "--out", "/proc/dscarver"], 2, "is in a system folder"),
     (["sample-model", "blob", "{tmp}/missing/blob.stl"], 2, "does not exist. What to do: create"),
