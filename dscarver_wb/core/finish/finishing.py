@@ -283,14 +283,7 @@ def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSetti
     queries = queries_of(part, queries)
     path = _located_path(surface.with_arrays(V, F), runs, gaps, fits, vertex_tree, project, axis, cutter,
                          settings, part, queries, stats, clock)
-    near = queries[0]
-    entered = open_ends(path, near, R, retract_corridor(cutter))
-    if entered is None:
-        raise InputError("no run of the patch can be entered along the tool axis", surface.name,
-                         "the patch lies under an overhang along its axis: choose another axis or setup")
-    if entered is not path:
-        entered.entry_heights = _entry_heights(near, entered.locations, entered.locations.run_slices(), axis, R)
-    return entered
+    return _entered(path, queries[0], R, retract_corridor(cutter), surface.name)
 
 
 def _finish_in_pieces(surface: TriMesh, axis, cutter: Cutter, settings: FinishSettings, part, queries,
@@ -330,12 +323,19 @@ def _finish_in_pieces(surface: TriMesh, axis, cutter: Cutter, settings: FinishSe
                           settings.point_spacing)
     merged = merge_paths(sequence, part.vertices, corridor, joins)
     merged = replace(merged, unmachinable_area=merged.unmachinable_area + left, pieces=len(pieces))
-    entered = open_ends(merged, queries[0], R, corridor)
+    return _entered(merged, queries[0], R, corridor, surface.name)
+
+
+def _entered(path: FinishingPath, near: NearestPoints, radius: float, corridor: float, name) -> FinishingPath:
+    """open_ends of the path, with each run's entry height over its first location where it has
+    none or a run's start was trimmed."""
+    entered = open_ends(path, near, radius, corridor)
     if entered is None:
-        raise InputError("no run of the patch can be entered along the tool axis", surface.name,
+        raise InputError("no run of the patch can be entered along the tool axis", name,
                          "the patch lies under an overhang along its axis: choose another axis or setup")
-    entered.entry_heights = _entry_heights(queries[0], entered.locations, entered.locations.run_slices(),
-                                           entered.axis, R)
+    if entered is not path or not entered.entry_heights:
+        entered.entry_heights = _entry_heights(near, entered.locations, entered.locations.run_slices(),
+                                               entered.axis, radius)
     return entered
 
 

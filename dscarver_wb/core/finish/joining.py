@@ -176,7 +176,7 @@ def merge_paths(paths: list, part_vertices: np.ndarray, corridor: float, joins=N
                    widest=float(np.nanmax([p.widest for p in paths])) if any(np.isfinite(p.widest) for p in paths) else np.nan,
                    narrowest=float(np.nanmin([p.narrowest for p in paths])) if any(np.isfinite(p.narrowest) for p in paths) else np.nan,
                    passes=sum(p.passes for p in paths), links=sum(p.links for p in paths) + links,
-                   link_heights=link_heights, entry_heights=[0.0] * (run + 1),   # set by _open_ends
+                   link_heights=link_heights, entry_heights=[],   # the caller's, after open_ends
                    timings=timings)
 
 
