@@ -345,13 +345,3 @@ def flutes_clear(surface: NearestPoints, centres: np.ndarray, axis: np.ndarray, 
         height[active] += np.sqrt(np.maximum(distance ** 2 - floor ** 2, 0.0))
         active = active[~cut & (height[active] <= length)]
     return clear
-    near = surface.nearest(centres + 0.5 * length * axis)[0]
-    suspect = np.flatnonzero(near < np.hypot(0.5 * length, R))
-    step = length / math.ceil(length / math.sqrt(8.0 * R * tolerance))
-    for height in np.arange(step, length + 0.5 * step, step):
-        suspect = suspect[clear[suspect]]
-        if not len(suspect):
-            break
-        distance = surface.nearest(centres[suspect] + height * axis)[0]
-        clear[suspect[distance < R - tolerance]] = False
-    return clear
