@@ -44,14 +44,20 @@ $(VENV)/.requirements-installed: requirements.txt pyproject.toml | apt
 	$(PY) -m pip install -q --no-deps --no-build-isolation -e .
 	@touch $@
 
-test: setup test-pytest test-freecad
+# pytest and FreeCAD's runner side by side (-O: each one's output whole, when it ends): the runner's
+# single FreeCAD process fills the core pytest's last, longest file leaves idle.
+test: setup
+	@$(MAKE) --no-print-directory -j2 -O test-pytest test-freecad
 
+# Two workers, each test file whole on one (its module fixtures run once): the suite's carves,
+# FreeCAD sessions and the GUI are mostly one process each, so one worker would leave a core idle.
+PYTEST_WORKERS ?= 2
 test-pytest: setup
-	$(PY) -m pytest -q tests
+	$(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist loadfile tests
 
 # The quick loop while developing: everything but the GUI, whole carves and FreeCAD chains.
 test-quick: setup
-	$(PY) -m pytest -q -m "not slow" tests
+	$(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist loadfile -m "not slow" tests
 
 # FreeCAD's own runner, in FreeCAD's own interpreter, started outside the venv as a user would.
 test-freecad: setup
