@@ -11,6 +11,9 @@ be 1), and from the project's own simulation (scallop.residual at uniform sample
 patches count once from one side): the share within 1.1 x the target, the residual's p50/p99,
 the largest gouge, the area the ball cannot reach (unmachinable, lifted), and the residual
 histogram in units of the target. Machining time at 500 mm/min is path length / feed.
+L* is the shortest any path holding the target could be on the whole part (scallop.path_length_bound:
+the area over the widest gap the curvature allows); cut / L* compares it with the length of the
+paths' contact points on the part (the tips' path, "path m", is longer on convex parts).
 """
 
 import time
@@ -42,14 +45,16 @@ def main():
           f"{settings.refine_iterations} refinement iterations, points {settings.point_spacing} mm apart")
     header = (f"{'mesh':10s} {'#P':>3s} {'t/patch':>7s} {'worst':>6s} {'paper':>5s} | "
               + " ".join(f"{s[:8]:>8s}" for s in STAGES)
-              + f" | {'path m':>6s} {'runs':>4s} {'time min':>8s} | {'<=1.1h':>6s} {'p50':>6s} {'p99':>6s} "
+              + f" | {'path m':>6s} {'L* m':>6s} {'cut/L*':>6s} {'runs':>4s} {'time min':>8s} | {'<=1.1h':>6s} "
+              f"{'p50':>6s} {'p99':>6s} "
               f"{'gouge':>6s} {'unmach':>6s} {'lifted':>6s}")
     print(header)
     print("-" * len(header))
     histograms = {}
     for stem, mesh in common.meshes(args):
         decomposition = decompose(analyse(mesh, cutter, AccessibilitySettings()))
-        times, stage_totals, length, runs = [], dict.fromkeys(STAGES, 0.0), 0.0, []
+        times, stage_totals, length, contact, runs = [], dict.fromkeys(STAGES, 0.0), 0.0, 0.0, []
+        bound = scallop.path_length_bound(mesh.vertices, mesh.faces, cutter.ball_radius, target)
         heights, unmachinable, lifted, results = [], 0.0, 0.0, []
         rng = np.random.default_rng(0)
         for k in range(len(decomposition.patches)):
@@ -59,6 +64,7 @@ def main():
             for stage in STAGES:
                 stage_totals[stage] += result.timings.get(stage, 0.0)
             length += result.length
+            contact += result.contact_length
             runs.append(result.cutting_runs)
             unmachinable += result.unmachinable_area
             lifted += result.lifted_area
@@ -78,7 +84,8 @@ def main():
         print(f"{stem:10s} {len(times):3d} {np.mean(times):7.2f} {max(times):6.2f} "
               f"{(f'{paper:5.1f}' if paper else '    -')} | "
               + " ".join(f"{stage_totals[s]:8.2f}" for s in STAGES)
-              + f" | {length / 1000:6.2f} {'1' if all(r == 1 for r in runs) else max(runs):>4} "
+              + f" | {length / 1000:6.2f} {bound / 1000:6.2f} {contact / bound:6.2f} "
+              f"{'1' if all(r == 1 for r in runs) else max(runs):>4} "
               f"{length / FEED:8.1f} | {100 * stats['within_1.1_target']:5.1f}% {stats['p50']:6.4f} "
               f"{stats['p99']:6.4f} {stats['max_gouge']:6.4f} {unmachinable:6.1f} {lifted:6.1f}", flush=True)
         if args.png:

@@ -13,7 +13,7 @@ from dscarver_wb.core.errors import InputError
 from dscarver_wb.core.finish import scallop
 from dscarver_wb.core.finish.cutterlocation import MOVE_TOLERANCE
 from dscarver_wb.core.finish.finishing import FinishSettings, finish_patch, finish_surface, patch_surface
-from dscarver_wb.core.geometry.mesh import barycentric_points, face_normals
+from dscarver_wb.core.geometry.mesh import barycentric_points, face_normals, surface_area
 from dscarver_wb.core.geometry.spatial import NearestPoints
 from dscarver_wb.core.samples.models import blob, icosphere, plate, spherical_cap
 from dscarver_wb.core.setups.decomposition import decompose
@@ -127,6 +127,26 @@ def test_spacing_adapts_to_curvature_as_the_formula_says(concave):
     stats = simulated(surface, result, inset=centre).stats()
     assert stats["within_1.1_target"] >= 0.95, stats
     assert stats["p50"] > 0.1 * SCALLOP, stats   # not wastefully dense either
+
+
+@pytest.mark.parametrize("shape", ["flat", "convex", "concave"])
+def test_the_path_on_the_surface_is_no_shorter_than_the_area_over_the_widest_gap_and_close_to_it(flat, shape):
+    if shape == "flat":
+        surface, result = flat
+    else:
+        surface = spherical_cap(10.0, 7.0, concave=shape == "concave", spacing=0.5)
+        result = finish_surface(surface, [0, 0, 1], BALL, FinishSettings(scallop=SCALLOP))
+    bound = scallop.path_length_bound(surface.vertices, surface.faces, R, SCALLOP)
+    plain = surface_area(surface.vertices, surface.faces) / scallop.flat_gap(R, SCALLOP)
+    # The bound: the area over the widest gap the curvature allows, which is the flat gap on the
+    # plane, narrower on the dome, wider in the bowl.
+    if shape == "flat":
+        assert bound == pytest.approx(plain, rel=1e-9)
+    else:
+        k = 0.1 if shape == "convex" else -0.1
+        assert bound == pytest.approx(plain * np.sqrt(1 + R * k), rel=0.03)
+    # One spiral over a single patch: no shorter than the bound, and within 10% of it.
+    assert bound <= result.contact_length <= 1.1 * bound, (result.contact_length, bound)
 
 
 def test_a_patch_with_a_hole_is_one_continuous_run():

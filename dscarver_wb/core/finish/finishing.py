@@ -140,6 +140,14 @@ class FinishingPath:
         return float(sum(np.linalg.norm(np.diff(r, axis=0), axis=1).sum() for r in self.runs()))
 
     @property
+    def contact_length(self) -> float:
+        """Length of the runs' contact points on the part: the path on the surface, which
+        scallop.path_length_bound bounds (the tips' path is longer on convex parts, shorter on
+        concave ones)."""
+        return float(sum(np.linalg.norm(np.diff(self.contacts[s], axis=0), axis=1).sum()
+                         for s in self.locations.run_slices()))
+
+    @property
     def cutting_runs(self) -> int:
         return len(self.locations.run_slices()) if len(self.contacts) else 0
 

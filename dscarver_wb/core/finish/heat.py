@@ -25,7 +25,7 @@ from sksparse.cholmod import analyze, cholesky
 from ..errors import InputError
 from ..geometry.curvature import normal_curvature
 from ..geometry.mesh import corner_sums, face_areas
-from .scallop import gap
+from .scallop import GAP_CLAMP, gap
 
 
 @dataclass(frozen=True)
@@ -129,7 +129,7 @@ def scallop_field(V: np.ndarray, F: np.ndarray, boundary: np.ndarray, normals: n
         across = _vertex_directions(V, F, G, phi, areas)
         k_across = normal_curvature(tensors, normals, across)
         raw, fits = gap(radius, height, k_across)
-        raw = np.clip(raw * margin, 0.25 * flat, 2.0 * flat)
+        raw = np.clip(raw * margin, GAP_CLAMP[0] * flat, GAP_CLAMP[1] * flat)
         scale = _smooth((flat / raw) ** 2, adjacency, smoothing)   # the authors smooth (w/w0)^2
         new_rho = np.sqrt(scale)
         changes.append(float(np.max(np.abs(new_rho - rho) / rho)))

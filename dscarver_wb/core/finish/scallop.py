@@ -6,6 +6,12 @@ h ~= g^2 (1 + R k) / (8 R), so g = sqrt(8 h R / (1 + R k)). Where 1 + R k <= 0 t
 tighter than the ball: the ball cannot touch there at all and the area is unmachinable with this
 cutter. On a flat surface the exact gap is 2 sqrt(2 R h - h^2); `gap` scales the formula to it.
 
+Shortest path (`path_length_bound`): passes run at most g(k) apart, and g is widest where the
+passes cross the surface along its most concave principal direction, k = k_min. So no path that
+holds the target is shorter than L* = integral dA / g(k_min), g clamped to [0.25, 2] x the flat
+gap as the scallop field clamps it (core.heat): every point swept at the widest gap its
+curvature allows, boundaries free. The benchmarks print cut length / L*.
+
 Residual (the paper's measuring protocol): ball centre = tip + R * tool axis; the material left at
 a surface point s with normal n is the height along n at which the normal line first enters a
 swept ball, min over balls of (c - s).n - sqrt(R^2 - |c - s|^2 + ((c - s).n)^2), over the balls
@@ -22,6 +28,8 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from ..errors import InputError
+from ..geometry.curvature import principal_curvatures
+from ..geometry.mesh import face_areas
 
 NO_CUT = np.inf         # residual of a point no ball reaches
 
@@ -54,6 +62,18 @@ def gap(radius: float, height: float, curvature: np.ndarray) -> tuple[np.ndarray
     # Scaled so that k = 0 gives the exact flat gap.
     g[fits] = flat / np.sqrt(denominator[fits])
     return g, fits
+
+
+GAP_CLAMP = (0.25, 2.0)     # the scallop field's gap range, in flat gaps (core.heat)
+
+
+def path_length_bound(V: np.ndarray, F: np.ndarray, radius: float, height: float) -> float:
+    """L*, mm: no path holding `height` on the surface (V, F) is shorter (module doc). Curvature
+    per vertex (core.curvature), 1 / g averaged over each face's corners."""
+    flat = flat_gap(radius, height)
+    widest, _ = gap(radius, height, principal_curvatures(V, F).k2)
+    widest = np.clip(widest, GAP_CLAMP[0] * flat, GAP_CLAMP[1] * flat)
+    return float((face_areas(V, F) * (1.0 / widest)[F].mean(axis=1)).sum())
 
 
 @dataclass(frozen=True)
