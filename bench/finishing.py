@@ -11,8 +11,9 @@ be 1), and from the project's own simulation (scallop.residual at uniform sample
 patches count once from one side): the share within 1.1 x the target, the residual's p50/p99,
 the largest gouge, the area the ball cannot reach (unmachinable, lifted), and the residual
 histogram in units of the target. Machining time at 500 mm/min is path length / feed.
-L* is the shortest any path holding the target could be on the whole part (scallop.path_length_bound:
-the area over the widest gap the curvature allows); cut / L* compares it with the length of the
+L* is the shortest any path holding the target could be on the surface the patches finish
+(scallop.path_length_bound: the area over the widest gap the curvature allows; what no patch
+holds, unreachable cells and specks, needs no path); cut / L* compares it with the length of the
 paths' contact points on the part (the tips' path, "path m", is longer on convex parts).
 """
 
@@ -54,7 +55,9 @@ def main():
     for stem, mesh in common.meshes(args):
         decomposition = decompose(analyse(mesh, cutter, AccessibilitySettings()))
         times, stage_totals, length, contact, runs = [], dict.fromkeys(STAGES, 0.0), 0.0, 0.0, []
-        bound = scallop.path_length_bound(mesh.vertices, mesh.faces, cutter.ball_radius, target)
+        cells = decomposition.accessibility.cells.mesh
+        bound = scallop.path_length_bound(cells.vertices, cells.faces, cutter.ball_radius, target,
+                                          np.flatnonzero(decomposition.face_patch() >= 0))
         heights, unmachinable, lifted, results = [], 0.0, 0.0, []
         rng = np.random.default_rng(0)
         for k in range(len(decomposition.patches)):

@@ -8,9 +8,10 @@ cutter. On a flat surface the exact gap is 2 sqrt(2 R h - h^2); `gap` scales the
 
 Shortest path (`path_length_bound`): passes run at most g(k) apart, and g is widest where the
 passes cross the surface along its most concave principal direction, k = k_min. So no path that
-holds the target is shorter than L* = integral dA / g(k_min), g clamped to [0.25, 2] x the flat
-gap as the scallop field clamps it (core.heat): every point swept at the widest gap its
-curvature allows, boundaries free. The benchmarks print cut length / L*.
+holds the target runs shorter over the surface (its contact points' path; the tips' path is
+longer on convex parts, shorter in concave ones) than L* = integral dA / g(k_min), g clamped to
+[0.25, 2] x the flat gap as the scallop field clamps it (core.heat): every point swept at the
+widest gap its curvature allows, boundaries free. The benchmarks print cut length / L*.
 
 Residual (the paper's measuring protocol): ball centre = tip + R * tool axis; the material left at
 a surface point s with normal n is the height along n at which the normal line first enters a
@@ -67,13 +68,15 @@ def gap(radius: float, height: float, curvature: np.ndarray) -> tuple[np.ndarray
 GAP_CLAMP = (0.25, 2.0)     # the scallop field's gap range, in flat gaps (core.heat)
 
 
-def path_length_bound(V: np.ndarray, F: np.ndarray, radius: float, height: float) -> float:
-    """L*, mm: no path holding `height` on the surface (V, F) is shorter (module doc). Curvature
-    per vertex (core.curvature), 1 / g averaged over each face's corners."""
+def path_length_bound(V: np.ndarray, F: np.ndarray, radius: float, height: float, faces=None) -> float:
+    """L*, mm: no path holding `height` on the surface (V, F), or on its `faces` only (e.g. those
+    the patches finish), is shorter (module doc). Curvature per vertex on the whole surface
+    (core.curvature), 1 / g averaged over each face's corners."""
     flat = flat_gap(radius, height)
     widest, _ = gap(radius, height, principal_curvatures(V, F).k2)
     widest = np.clip(widest, GAP_CLAMP[0] * flat, GAP_CLAMP[1] * flat)
-    return float((face_areas(V, F) * (1.0 / widest)[F].mean(axis=1)).sum())
+    per_face = face_areas(V, F) * (1.0 / widest)[F].mean(axis=1)
+    return float(per_face.sum() if faces is None else per_face[faces].sum())
 
 
 @dataclass(frozen=True)
