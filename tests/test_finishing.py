@@ -110,11 +110,20 @@ def test_flat_path_is_one_continuous_run_on_the_surface_and_its_program_points_h
     assert result.lifted_area == 0.0 and result.unmachinable_area == 0.0
 
 
+@pytest.fixture(scope="module")
+def caps():
+    """{concave: (surface, its finished path)}: spherical caps of radius 10 mm, rim radius 7 mm."""
+    made = {}
+    for concave in (False, True):
+        surface = spherical_cap(10.0, 7.0, concave=concave, spacing=0.5)
+        made[concave] = surface, finish_surface(surface, [0, 0, 1], BALL, FinishSettings(scallop=SCALLOP))
+    return made
+
+
 @pytest.mark.parametrize("concave", [False, True])
-def test_spacing_adapts_to_curvature_as_the_formula_says(concave):
+def test_spacing_adapts_to_curvature_as_the_formula_says(caps, concave):
     r = 10.0
-    surface = spherical_cap(r, 7.0, concave=concave, spacing=0.5)
-    result = finish_surface(surface, [0, 0, 1], BALL, FinishSettings(scallop=SCALLOP))
+    surface, result = caps[concave]
     assert result.cutting_runs == 1
     k = -1.0 / r if concave else 1.0 / r
     spacing = pass_spacing(result.contacts, 1, 0.0, 0, 1.0, 5.8)
@@ -130,12 +139,8 @@ def test_spacing_adapts_to_curvature_as_the_formula_says(concave):
 
 
 @pytest.mark.parametrize("shape", ["flat", "convex", "concave"])
-def test_the_path_on_the_surface_is_no_shorter_than_the_area_over_the_widest_gap_and_close_to_it(flat, shape):
-    if shape == "flat":
-        surface, result = flat
-    else:
-        surface = spherical_cap(10.0, 7.0, concave=shape == "concave", spacing=0.5)
-        result = finish_surface(surface, [0, 0, 1], BALL, FinishSettings(scallop=SCALLOP))
+def test_the_path_on_the_surface_is_no_shorter_than_the_area_over_the_widest_gap_and_close_to_it(flat, caps, shape):
+    surface, result = flat if shape == "flat" else caps[shape == "concave"]
     bound = scallop.path_length_bound(surface.vertices, surface.faces, R, SCALLOP)
     plain = surface_area(surface.vertices, surface.faces) / scallop.flat_gap(R, SCALLOP)
     # The bound: the area over the widest gap the curvature allows, which is the flat gap on the

@@ -137,15 +137,14 @@ class FinishingPath:
 
     @property
     def length(self) -> float:
-        return float(sum(np.linalg.norm(np.diff(r, axis=0), axis=1).sum() for r in self.runs()))
+        return _polylines_length(self.runs())
 
     @property
     def contact_length(self) -> float:
         """Length of the runs' contact points on the part: the path on the surface, which
         scallop.path_length_bound bounds (the tips' path is longer on convex parts, shorter on
         concave ones)."""
-        return float(sum(np.linalg.norm(np.diff(self.contacts[s], axis=0), axis=1).sum()
-                         for s in self.locations.run_slices()))
+        return _polylines_length([self.contacts[s] for s in self.locations.run_slices()])
 
     @property
     def cutting_runs(self) -> int:
@@ -170,6 +169,10 @@ def submesh(V: np.ndarray, F: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray
     """(vertices, faces) of the given faces of (V, F), with the vertices renumbered."""
     used, inverse = np.unique(F[faces], return_inverse=True)
     return V[used], inverse.reshape(-1, 3)
+
+
+def _polylines_length(polylines) -> float:
+    return float(sum(np.linalg.norm(np.diff(p, axis=0), axis=1).sum() for p in polylines))
 
 
 class SurfaceProjector:
