@@ -329,3 +329,30 @@ def test_the_flutes_above_the_ball_are_held_clear_of_an_edge_wherever_it_stands_
         assert not bodies_free(RayScene(inside), near, cutter, up)(centre)[0]
         outside = corner_block(1.001, angle)
         assert bodies_free(RayScene(outside), NearestPoints(outside), cutter, up)(centre)[0]
+
+
+def test_a_move_the_rounds_leave_cutting_ends_its_run_instead(monkeypatch):
+    # A run along a floor steps over a fin 10 mm tall between two locations. The rounds lift the
+    # move over the fin (given enough of them: on the fertility a rise from a crease into the
+    # overhang above it ran them out, 28 um into the part); with one round only, what is still
+    # cutting ends its run (the exits are open_ends' to trim), and no move left in a run cuts.
+    from dscarver_wb.core.finish import cutterlocation
+    from dscarver_wb.core.finish.cutterlocation import cutting_moves, locate
+    from dscarver_wb.core.geometry.spatial import RayScene
+    from dscarver_wb.core.samples.models import prism
+
+    part = prism([(-10, -2), (10, -2), (10, 0), (0.1, 0), (0.1, 10), (-0.1, 10), (-0.1, 0), (-10, 0)], 10.0, "fin")
+    near, scene = NearestPoints(part), RayScene(part)
+    x = np.r_[np.arange(-6.0, -2.3, 0.1), np.arange(2.3, 6.0, 0.1)]
+    contacts = np.column_stack([x, np.full_like(x, 5.0), np.zeros_like(x)])
+    normals = np.tile([0.0, 0.0, 1.0], (len(x), 1))
+    cutter, up = Cutter.ball_end(4.0), np.array([0.0, 0.0, 1.0])
+    mended = locate(contacts, normals, up, cutter, near, scene)
+    assert len(mended.run_slices()) == 1 and mended.centres[:, 2].max() > 11.9       # over the fin
+    monkeypatch.setattr(cutterlocation, "MOVE_ROUNDS", 1)
+    unsplit = locate(contacts, normals, up, cutter, near, scene, split=False)
+    assert len(cutting_moves(unsplit.centres, unsplit.runs, near, cutter.ball_radius))
+    located = locate(contacts, normals, up, cutter, near, scene)
+    assert len(located.run_slices()) > 1
+    assert not len(cutting_moves(located.centres, located.runs, near, cutter.ball_radius))
+    assert located.min_clearance >= -MOVE_TOLERANCE

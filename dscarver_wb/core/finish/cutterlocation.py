@@ -66,12 +66,15 @@ class CutterLocations:
         return [slice(a, b) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
 
 
-def _to_contact(surface: NearestPoints, centres: np.ndarray, axis: np.ndarray, radius: float,
-                escape: float, only_up: bool = False) -> np.ndarray:
-    """Move centres along `axis` until they are R from the part (Newton steps on the distance)."""
+def to_contact(surface: NearestPoints, centres: np.ndarray, axis: np.ndarray, radius: float,
+                escape: float, only_up: bool = False, ceiling: np.ndarray | None = None) -> np.ndarray:
+    """Move centres along `axis` until they are R from the part (Newton steps on the distance).
+    With `ceiling` (n,), a centre that rises more than its ceiling above where it started is
+    left there, somewhere above it (the caller only needs to know that it would)."""
     c = centres.copy()
     d = np.empty(len(c))
     moving = np.arange(len(c))      # a centre within the tolerance stays where it is: not asked again
+    over = np.zeros(len(c), dtype=bool)
     for _ in range(ROUNDS):
         d[moving], nearest, _ = surface.nearest(c[moving])
         error = radius - d[moving]               # > 0: too close (gouging)
@@ -86,14 +89,20 @@ def _to_contact(surface: NearestPoints, centres: np.ndarray, axis: np.ndarray, r
         # Never drop by more than the gap to the surface allows in one step.
         step = np.maximum(error / rate, -0.5 * radius)
         c[moving] += step[:, None] * axis
+        if ceiling is not None:
+            risen = (c[moving] - centres[moving]) @ axis > ceiling[moving]
+            over[moving[risen]] = True
+            moving = moving[~risen]
     else:
         d[moving] = surface.nearest(c[moving])[0]
-    short = radius - d > CONTACT_TOLERANCE
+    short = (radius - d > CONTACT_TOLERANCE) & ~over
     if short.any():                              # guaranteed exit: climb until clear
         for _ in range(40):
             c[short] += (radius - d[short] + CONTACT_TOLERANCE)[:, None] * axis
             d[short] = surface.nearest(c[short])[0]
-            short = radius - d > CONTACT_TOLERANCE
+            if ceiling is not None:
+                over |= short & ((c - centres) @ axis > ceiling)
+            short = (radius - d > CONTACT_TOLERANCE) & ~over
             if not short.any():
                 break
         # Still short: the part overhangs the point along this axis (a fold the accessibility
@@ -137,9 +146,14 @@ def lowest_lift(centres, index, axis, escape, clear, bisections: int = 6) -> Non
 
 
 def locate(contacts: np.ndarray, normals: np.ndarray, axis, cutter: Cutter, surface: NearestPoints,
-           scene: RayScene, clearance: float = 0.02, runs: np.ndarray | None = None) -> CutterLocations:
+           scene: RayScene, clearance: float = 0.02, runs: np.ndarray | None = None,
+           split: bool = True) -> CutterLocations:
     """Cutter locations for the contact points; `runs` (n,) numbers the cutting runs (one by
-    default): the moves between two runs are retractions, planned elsewhere, and not checked."""
+    default): the moves between two runs are retractions, planned elsewhere, and not checked.
+    A move the rounds below leave cutting (a rise straight up the axis from a crease into the
+    overhang above it) splits its run there (`split`; the runs after it are numbered on): the
+    ends on either side are an entry's and an exit's, which core.finishing.open_ends trims back
+    to where the axis is clear. Without `split` the caller refuses such runs (cutting_moves)."""
     runs = np.zeros(len(contacts), dtype=np.int64) if runs is None else np.asarray(runs, dtype=np.int64)
     axis = np.asarray(axis, dtype=np.float64)
     axis = axis / np.linalg.norm(axis)
@@ -147,9 +161,9 @@ def locate(contacts: np.ndarray, normals: np.ndarray, axis, cutter: Cutter, surf
     ideal = contacts + R * normals
     free = bodies_free(scene, surface, cutter, axis, clearance)
     escape = surface.diagonal + 2 * R   # a lift past the whole part always frees
-    centres = _to_contact(surface, ideal, axis, R, escape)
+    centres = to_contact(surface, ideal, axis, R, escape)
     blocked = _lift_free(free, centres, axis, escape)
-    _clear_balls(surface, centres, axis, R, escape, blocked)     # the others stand where _to_contact cleared them
+    _clear_balls(surface, centres, axis, R, escape, blocked)     # the others stand where to_contact cleared them
     lifted = len(blocked)
     inserted = np.zeros(len(centres), dtype=bool)
     ideal_all = ideal
@@ -188,7 +202,7 @@ def locate(contacts: np.ndarray, normals: np.ndarray, axis, cutter: Cutter, surf
         np.maximum.at(worst, owner, depth)
         pick = np.flatnonzero(cut & (depth == worst[owner]))
         pick = pick[np.unique(owner[pick], return_index=True)[1]]
-        fixed = _to_contact(surface, samples[pick], axis, R, escape, only_up=True)
+        fixed = to_contact(surface, samples[pick], axis, R, escape, only_up=True)
         blocked = _lift_free(free, fixed, axis, escape)
         _clear_balls(surface, fixed, axis, R, escape, blocked)
         lifted += len(blocked)
@@ -200,9 +214,29 @@ def locate(contacts: np.ndarray, normals: np.ndarray, axis, cutter: Cutter, surf
         runs = np.insert(runs, move + 1, runs[move])
         dirty = _next_to(move + 1 + np.arange(len(move)), runs)   # where they landed
     lift = (centres - ideal_all) @ axis
-    samples = np.vstack([centres, _move_samples(centres, np.flatnonzero(runs[:-1] == runs[1:]))[2]])
-    margin = float((surface.nearest(samples)[0] - R).min()) if len(samples) else 0.0
+    owner, distance = _move_distances(centres, runs, surface)
+    cutting = np.unique(owner[R - distance > MOVE_TOLERANCE])
+    if split and len(cutting):
+        breaks = np.r_[False, runs[1:] != runs[:-1]]
+        breaks[cutting + 1] = True
+        runs = runs[0] + np.cumsum(breaks)
+        distance = distance[~np.isin(owner, cutting)]
+    distance = np.concatenate([surface.nearest(centres)[0], distance]) if len(centres) else distance
+    margin = float((distance - R).min()) if len(distance) else 0.0
     return CutterLocations(centres, centres - R * axis, lift, inserted, lifted, margin, runs)
+
+
+def _move_distances(centres: np.ndarray, runs: np.ndarray, surface: NearestPoints) -> tuple:
+    """(move, distance to the part) of samples inside the moves of each run."""
+    owner, _, samples = _move_samples(centres, np.flatnonzero(runs[:-1] == runs[1:]))
+    return owner, (surface.nearest(samples)[0] if len(samples) else np.zeros(0))
+
+
+def cutting_moves(centres: np.ndarray, runs: np.ndarray, surface: NearestPoints, radius: float) -> np.ndarray:
+    """The moves (index of their first location) inside runs along which the ball cuts into the
+    part by more than MOVE_TOLERANCE."""
+    owner, distance = _move_distances(centres, runs, surface)
+    return np.unique(owner[radius - distance > MOVE_TOLERANCE])
 
 
 def keep_clear(locations: CutterLocations, keep: np.ndarray, surface: NearestPoints, radius: float, free=None):

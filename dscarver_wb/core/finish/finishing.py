@@ -583,21 +583,26 @@ def open_ends(path: FinishingPath, near: NearestPoints, radius: float, corridor:
         ok = near.nearest(points)[0] >= radius - MOVE_TOLERANCE
         return np.bincount(owner, ~ok, minlength=len(index)) == 0
 
+    def first_clear(index: np.ndarray, to: float) -> int:
+        """The position in `index` of the first location clear up to `to`, or -1: windows of
+        growing length from the start (a trimmed end is short, the run may be long)."""
+        start, size = 0, 1
+        while start < len(index):
+            ok = clear(index[start:start + size], to)
+            if ok.any():
+                return start + int(np.argmax(ok))
+            start, size = start + size, size * 8
+        return -1
+
     keep = np.zeros(L.count, bool)
     for k, s in enumerate(runs):
         before = top if k == 0 else path.link_heights[k - 1] + 2.0
         after = top if k == len(runs) - 1 else path.link_heights[k] + 2.0
         index = np.arange(s.start, s.stop)
-        down, up = bool(clear(index[:1], before)[0]), bool(clear(index[-1:], after)[0])
-        if down and up:
-            keep[index] = True
-            continue
-        ok_down = clear(index, before) if not down else np.r_[True, np.zeros(len(index) - 1, bool)]
-        ok_up = clear(index, after) if not up else np.r_[np.zeros(len(index) - 1, bool), True]
-        if ok_down.any() and ok_up.any():
-            a, b = int(np.argmax(ok_down)), len(index) - 1 - int(np.argmax(ok_up[::-1]))
-            if a <= b:
-                keep[index[a:b + 1]] = True
+        a = first_clear(index, before)
+        b = first_clear(index[::-1], after)
+        if a >= 0 and b >= 0 and a <= len(index) - 1 - b:
+            keep[index[a:len(index) - b]] = True
     if not keep.any():
         return None
     if keep.all():

@@ -22,7 +22,7 @@ import numpy as np
 from ..access.cutter import Cutter
 from ..geometry.mesh import TriMesh, face_normals
 from ..geometry.spatial import NearestPoints, RayScene
-from .cutterlocation import CutterLocations, locate
+from .cutterlocation import CutterLocations, cutting_moves, locate
 from .links import traverse_height
 from .scallop import segment_samples
 
@@ -208,9 +208,12 @@ def surface_links(paths: list, near: NearestPoints, scene: RayScene, cutter: Cut
     keep = ~np.isin(owner, turned)
     if not keep.any():
         return joins
-    located = locate(closest[keep], normals[keep], axis, cutter, near, scene, runs=owner[keep])
-    # Each link is one run of `located`; it stays where the ball need not rise more than `rise`.
-    slices = [r for r in located.run_slices() if not (located.lift[r] > rise).any()]
+    located = locate(closest[keep], normals[keep], axis, cutter, near, scene, runs=owner[keep], split=False)
+    # Each link is one run of `located`; it stays where the ball need not rise more than `rise`
+    # and no move of it cuts.
+    cutting = set(located.runs[cutting_moves(located.centres, located.runs, near, cutter.ball_radius)].tolist())
+    slices = [r for r in located.run_slices()
+              if not (located.lift[r] > rise).any() and int(located.runs[r.start]) not in cutting]
     if not slices:
         return joins
     # The moves onto each link and off it, from and to the runs' own locations.
