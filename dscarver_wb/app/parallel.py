@@ -142,6 +142,27 @@ def call(function, args: tuple, kwargs: dict, progress_report=None):
     return function(*args, **kwargs, progress=progress_report)
 
 
+def map_calls(function, arguments: list) -> list:
+    """[function(*args) for args in arguments], on the workers inside a `workers()` block (a call
+    whose worker failed is made again here, so its errors are its own)."""
+    pool = _state["pool"]
+    if pool is None or len(arguments) < 2:
+        return [function(*args) for args in arguments]
+    futures = [pool.submit(_run, function, args, {}) for args in arguments]
+    results = []
+    for future, args in zip(futures, arguments):
+        while True:
+            try:
+                results.append(future.result(timeout=POLL_S))
+                break
+            except FutureTimeout:
+                progress.check()
+            except Exception:       # noqa: BLE001 - this process finds out why
+                results.append(function(*args))
+                break
+    return results
+
+
 def prefetch_operations(objects) -> int:
     """`prefetch` the core calls of those of `objects` that have one (finishing and rest
     operations); one that cannot say its call is left to its own recompute, which reports why."""

@@ -89,7 +89,7 @@ def add_rest_operations(document, setups_obj, jobs: list, cutters: list, control
     drilled = None if acc.drilled is None else acc.drilled[acc.cells.face_cell]     # left to drilling
     result = rest_rounds(acc.cells.mesh, acc.mesh, swept, float(op_values["ScallopHeight"]), cutters,
                          [(k, decomposition.patches[k].axis) for k in sorted(finished)], realise, settings, listener,
-                         skip=drilled)
+                         skip=drilled, mapper=parallel.map_calls)
     outcome.left_before_mm2, outcome.left_after_mm2 = result.left_before_mm2, result.left_after_mm2
     mesh = acc.cells.mesh
     outcome.unreached = [{k: v for k, v in r.items() if k != "faces"} | {"faces": int(len(r["faces"]))}

@@ -46,7 +46,7 @@ from ..errors import InputError
 from ..geometry.mesh import TriMesh, barycentric_points, edge_lengths, face_areas, face_centroids, face_normals
 from ..geometry.spatial import NearestPoints, RayScene
 from ..geometry.topology import face_adjacency
-from .cutterlocation import locate
+from .cutterlocation import CONTACT_TOLERANCE, to_contact, bodies_free
 from .finishing import FinishSettings, finish_pieces, finish_surface, open_ends, retract_corridor, submesh
 from .joining import FACING, LINK_REACH, LINK_RISE, merge_paths, surface_links
 from .links import traverse_height
@@ -175,14 +175,32 @@ class ReachProbe:
         self.near, self.scene = NearestPoints(part), RayScene(part)
 
     def reached(self, faces: np.ndarray, axis: np.ndarray, cutter: Cutter) -> np.ndarray:
+        """(n,) bool per face: the ball dropped along `axis` onto its centroid rests within the
+        target of it with the shank and holder free (core.cutterlocation's contact and bodies).
+        The ball starts touching the centroid, where its centre is in front of the face along the
+        axis, so every rise takes it further from the face: a rise beyond the target's (to R +
+        target from the centroid) fails, and the bodies are tried at the contact and, where they
+        touch, at that highest rise (were they free in between only, the face is given up)."""
         faces = np.asarray(faces)
         ok = self.normals[faces] @ axis > FACING
-        if ok.any():
-            pick = faces[ok]
-            located = locate(self.centroids[pick], self.normals[pick], axis, cutter, self.near, self.scene,
-                             runs=np.arange(len(pick)))
-            left = np.linalg.norm(located.centres - self.centroids[pick], axis=1) - cutter.ball_radius
-            ok[np.flatnonzero(ok)] = left <= self.target
+        pick = faces[ok]
+        if not len(pick):
+            return ok
+        R = cutter.ball_radius
+        p, n = self.centroids[pick], self.normals[pick]
+        cos = n @ axis
+        # The rise s along the axis that puts the centre R + target from p: |R n + s a| = R + target.
+        rise = -R * cos + np.sqrt((R * cos) ** 2 + (R + self.target) ** 2 - R ** 2)
+        ideal = p + R * n
+        centres = to_contact(self.near, ideal, axis, R, self.near.diagonal + 2 * R, ceiling=rise)
+        within = np.flatnonzero((centres - ideal) @ axis <= rise)
+        free = bodies_free(self.scene, self.near, cutter, axis)
+        clear = free(centres[within])
+        blocked = within[~clear]
+        if len(blocked):
+            top = ideal[blocked] + rise[blocked, None] * axis
+            clear[~clear] = free(top) & (self.near.nearest(top)[0] >= R - CONTACT_TOLERANCE)
+        ok[np.flatnonzero(ok)] = np.isin(np.arange(len(pick)), within[clear])
         return ok
 
     def ball_fits(self, faces: np.ndarray, cutter: Cutter) -> np.ndarray:
@@ -193,6 +211,24 @@ class ReachProbe:
         points = np.vstack([self.centroids[faces]] + [V[F[faces, k]] for k in range(3)])
         _, left = rest_ball(self.near, points, np.tile(self.normals[faces], (4, 1)), cutter.ball_radius, 0.01)
         return (left.reshape(4, -1) <= self.target).all(axis=0)
+
+
+CHUNKS = 2     # the planning's independent work in this many calls (on as many cores as given),
+               # whatever the cores: equal inputs give equal plans
+
+
+def reach_table(mesh: TriMesh, part: TriMesh, target: float, faces: np.ndarray, axes: list, cutter: Cutter,
+                fits: bool = False) -> tuple:
+    """(ReachProbe.reached along each axis (len(axes), len(faces)), and with `fits` the faces the
+    ball alone fits, else None): one call of the planning that a worker process can make."""
+    probe = ReachProbe(mesh, part, target)
+    reach = np.array([probe.reached(faces, a, cutter) for a in axes]).reshape(len(axes), len(faces))
+    return reach, (probe.ball_fits(faces, cutter) if fits else None)
+
+
+def _chunked(count: int) -> list:
+    """CHUNKS nearly equal consecutive index ranges of range(count), the empty ones left out."""
+    return [c for c in np.array_split(np.arange(count), CHUNKS) if len(c)]
 
 
 def still_left(probe: ReachProbe, residual: np.ndarray, target: float, last: RestRound) -> tuple:
@@ -210,10 +246,13 @@ def still_left(probe: ReachProbe, residual: np.ndarray, target: float, last: Res
 
 
 def plan_round(mesh: TriMesh, part: TriMesh, residual: np.ndarray, target: float, cutter: Cutter,
-               candidates: list, settings: RestSettings = RestSettings(), probe: ReachProbe | None = None) -> RestRound:
+               candidates: list, settings: RestSettings = RestSettings(), probe: ReachProbe | None = None,
+               mapper=None) -> RestRound:
     """The patches `cutter` finishes of what `residual` (face_residual over `mesh`, the cell mesh)
     leaves above the target, along the candidate axes [(key, axis)], one patch per axis holding
-    all its pieces (module doc, steps 2 and 3)."""
+    all its pieces (module doc, steps 2 and 3). `mapper(function, [args])` -> [results] makes
+    the reach of the axes, in CHUNKS calls of reach_table (e.g. on worker processes; in this
+    process by default)."""
     probe = probe or ReachProbe(mesh, part, target)
     areas = face_areas(mesh.vertices, mesh.faces)
     left = left_faces(residual, target)
@@ -222,13 +261,17 @@ def plan_round(mesh: TriMesh, part: TriMesh, residual: np.ndarray, target: float
         round_.unreached_faces, round_.reasons = left, np.zeros(len(left), int)
         return round_
     axes = [np.asarray(a, float) / np.linalg.norm(a) for _, a in candidates]
-    reach = np.array([probe.reached(left, a, cutter) for a in axes])          # (axes, left)
+    # One call more than the axes' chunks: the ball's fit, which balances them.
+    chunks = _chunked(len(axes))
+    tables = (mapper or _in_process)(reach_table, [(mesh, part, target, left, [axes[k] for k in c], cutter, False)
+                                                   for c in chunks] + [(mesh, part, target, left, [], cutter, True)])
+    reach = np.vstack([r for r, _ in tables[:-1]])          # (axes, left)
+    fits = tables[-1][1]
     facing = np.array([probe.normals[left] @ a > FACING for a in axes]).any(axis=0)
     adjacency = face_adjacency(mesh.faces)
     edge = max(float(np.median(edge_lengths(mesh.vertices, mesh.faces))), 1e-9)
     rings = int(np.ceil(settings.blend * flat_gap(cutter.ball_radius, target) / edge))
     bridge = int(np.ceil(0.5 * settings.bridge * cutter.diameter / edge))
-    fits = probe.ball_fits(left, cutter)
     todo = np.ones(len(left), bool)
     taken = np.zeros(len(mesh.faces), bool)       # a face is finished by one rest patch of this tool
     while todo.any():
@@ -260,6 +303,23 @@ def plan_round(mesh: TriMesh, part: TriMesh, residual: np.ndarray, target: float
     reasons = np.where(~facing[todo], 0, np.where(fits[todo], 2, 1))
     round_.unreached_faces, round_.reasons = rest, reasons
     return round_
+
+
+def _chunked_residual(mapper, mesh: TriMesh, swept: list, target: float, settings: RestSettings,
+                      faces: np.ndarray) -> np.ndarray:
+    """face_residual of `faces` in CHUNKS calls of `mapper`, each chunk sampled with a seed of its
+    own (the chunks do not depend on the cores)."""
+    out = np.full(len(mesh.faces), np.nan)
+    chunks = [faces[c] for c in _chunked(len(faces))]
+    parts = mapper(face_residual, [(mesh, swept, target, settings.sample_spacing, c, settings.seed + k)
+                                   for k, c in enumerate(chunks)])
+    for c, part in zip(chunks, parts):
+        out[c] = part[c]
+    return out
+
+
+def _in_process(function, arguments: list) -> list:
+    return [function(*a) for a in arguments]
 
 
 def finish_rest(mesh: TriMesh, faces: np.ndarray, axis, cutter: Cutter, settings: FinishSettings,
@@ -445,16 +505,18 @@ class RestResult:
 
 
 def rest_rounds(mesh: TriMesh, part: TriMesh, swept: list, target: float, cutters: list, candidates: list,
-                realise, settings: RestSettings = RestSettings(), progress=None, skip=None) -> RestResult:
+                realise, settings: RestSettings = RestSettings(), progress=None, skip=None, mapper=None) -> RestResult:
     """The rest finishing of `mesh` (the cell mesh; `part` the whole part the cutters must clear)
     after the sweeps `swept` [(runs of centres, radius)] of the finishing: for each cutter, largest
     first, plan_round, then `realise(n, round)` -> the FinishingPaths of its patches (made here with
     finish_rest, or by the document's operations), whose sweep counts for the next cutter. Faces
-    `skip` (a mask: round holes left to drilling) are no rest tool's."""
+    `skip` (a mask: round holes left to drilling) are no rest tool's. `mapper` as plan_round's:
+    the finishing's residual and the reach are computed in its calls."""
     areas = face_areas(mesh.vertices, mesh.faces)
     if progress:
         progress("rest finishing: the residual of the finishing", 0.0)
-    residual = face_residual(mesh, swept, target, settings.sample_spacing, seed=settings.seed)
+    mapper = mapper or _in_process
+    residual = _chunked_residual(mapper, mesh, swept, target, settings, np.arange(len(mesh.faces)))
     if skip is not None:
         residual[np.asarray(skip, bool)] = 0.0
     before = float(areas[left_faces(residual, target)].sum())
@@ -463,12 +525,12 @@ def rest_rounds(mesh: TriMesh, part: TriMesh, swept: list, target: float, cutter
     for n, cutter in enumerate(cutters):
         if progress:
             progress(f"rest finishing: planning the {cutter.diameter:g} mm ball", n / max(1, len(cutters)))
-        round_ = plan_round(mesh, part, residual, target, cutter, candidates, settings, probe)
+        round_ = plan_round(mesh, part, residual, target, cutter, candidates, settings, probe, mapper)
         paths = realise(n, round_)
         runs = [run for path in paths for run in path.runs("centres")]
         if runs:
-            update = face_residual(mesh, [(runs, cutter.ball_radius)], target, settings.sample_spacing,
-                                   round_.left_faces, settings.seed)
+            update = _chunked_residual(mapper, mesh, [(runs, cutter.ball_radius)], target, settings,
+                                       round_.left_faces)
             residual[round_.left_faces] = np.minimum(residual[round_.left_faces], update[round_.left_faces])
         rounds.append(round_)
     if not rounds:
