@@ -145,3 +145,34 @@ def test_many_small_rest_pieces_and_a_large_one_each_get_their_passes():
     tips = np.vstack(path.runs())
     assert np.abs(tips[:, 2]).max() < 1e-3
     assert path.cutting_runs <= len(spots) + 1
+
+
+def test_the_reach_of_a_rest_ball_is_where_the_cutter_locations_put_it_within_the_target():
+    # The planning's reach test (the ball dropped onto the face, the shank and holder tried at the
+    # contact and at the highest rise within the target) against the definition: the full
+    # cutter-location stage, lifts and all, rests the ball within the target of the face. On the
+    # grooved surface with a shelf 3 mm over one end (the ball fits under it, the shank does not),
+    # along three axes: the same faces to 0.2%, on these none differ.
+    from dscarver_wb.core.finish.cutterlocation import locate
+    from dscarver_wb.core.finish.rest import ReachProbe
+
+    surface = grooved(0.2)
+    shelf_V = np.array([[x, y, z] for z in (3.0, 3.5) for x, y in ((-16, -8), (-10, -8), (-10, 8), (-16, 8))], float)
+    shelf_F = np.array([[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7], [0, 1, 5], [0, 5, 4], [1, 2, 6], [1, 6, 5],
+                        [2, 3, 7], [2, 7, 6], [3, 0, 4], [3, 4, 7]])
+    part = TriMesh(np.vstack([surface.vertices, shelf_V]), np.vstack([surface.faces, shelf_F + len(surface.vertices)]),
+                   "grooved under a shelf")
+    probe = ReachProbe(surface, part, TARGET)
+    faces = np.arange(len(surface.faces))
+    cutter = Cutter.ball_end(2.0)
+    for axis in ([0.0, 0.0, 1.0], [0.3, 0.0, 0.954], [-0.5, 0.2, 0.843]):
+        axis = np.asarray(axis) / np.linalg.norm(axis)
+        facing = probe.normals @ axis > 1e-6
+        pick = faces[facing]
+        located = locate(probe.centroids[pick], probe.normals[pick], axis, cutter, probe.near, probe.scene,
+                         runs=np.arange(len(pick)))
+        expected = facing.copy()
+        expected[pick] = np.linalg.norm(located.centres - probe.centroids[pick], axis=1) - 1.0 <= TARGET
+        reached = probe.reached(faces, axis, cutter)
+        assert 0 < reached.sum() < len(faces) and (~reached[facing]).sum() > 50     # the V and the shelf leave some
+        assert (reached != expected).sum() <= 0.002 * len(faces)
