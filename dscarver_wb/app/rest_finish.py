@@ -69,8 +69,9 @@ class ObjectRestFinish(ObjectFermatFinish):
                          setup.translation, base.a, base.c, base.kinematics, base.rotary, base.machine)
 
     def core_call(self, obj, plan, cutter) -> tuple:
-        decomposition = obj.Setups.Proxy.result(obj.Setups)
-        return finish_rest, (decomposition.accessibility.cells.mesh, self.faces(obj, decomposition), plan.axis,
+        # The plan's surface is the RestFaces of the cell mesh in their order: the same pieces and
+        # paths, without the whole cell mesh sent to a worker and walked by each operation.
+        return finish_rest, (plan.surface, np.arange(len(plan.surface.faces)), plan.axis,
                              cutter, self.settings(obj, plan.M), self.obstacles(obj, plan)), {}
 
     def _check_tool(self, obj, cutter):
