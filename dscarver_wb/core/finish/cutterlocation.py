@@ -67,7 +67,7 @@ class CutterLocations:
 
 
 def to_contact(surface: NearestPoints, centres: np.ndarray, axis: np.ndarray, radius: float,
-                escape: float, only_up: bool = False, ceiling: np.ndarray | None = None) -> np.ndarray:
+               escape: float, only_up: bool = False, ceiling: np.ndarray | None = None) -> np.ndarray:
     """Move centres along `axis` until they are R from the part (Newton steps on the distance).
     With `ceiling` (n,), a centre that rises more than its ceiling above where it started is
     left there, somewhere above it (the caller only needs to know that it would)."""
