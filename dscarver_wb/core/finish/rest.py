@@ -33,6 +33,7 @@ tool list, largest first:
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -331,7 +332,9 @@ def finish_rest(mesh: TriMesh, faces: np.ndarray, axis, cutter: Cutter, settings
     loop finishes (most of them: spots of a few faces) and those a spiral does are made together
     (finishing.finish_pieces); in the zigzag every piece on its own, by core.finishing.
     A piece too small for a pass is skipped and counted (FinishingPath.timings["skipped_pieces"],
-    its area in ["skipped_area_mm2"])."""
+    its area in ["skipped_area_mm2"]); timings["total"] is the whole call's, ["joining"] the links'
+    and the trimmed ends'."""
+    started = time.perf_counter()
     pieces = _pieces(face_adjacency(mesh.faces), np.asarray(faces))
     if not pieces:
         raise InputError("the rest patch has no faces", mesh.name, "plan the rest finishing again")
@@ -362,11 +365,14 @@ def finish_rest(mesh: TriMesh, faces: np.ndarray, axis, cutter: Cutter, settings
                          "give a smaller rest tool or accept the residual there")
     skipped = [k for k in range(len(pieces)) if k not in made]
     corridor = retract_corridor(cutter)
+    joining = time.perf_counter()
     joins = surface_links(paths, *queries, cutter, LINK_REACH * cutter.diameter, LINK_RISE * cutter.ball_radius,
                           settings.point_spacing)
     merged = _open_ends(merge_paths(paths, part.vertices, corridor, joins), queries[0], cutter.ball_radius, corridor)
     merged.timings.update(skipped_pieces=len(skipped),
                           skipped_area_mm2=float(sum(areas[pieces[k]].sum() for k in skipped)))
+    # The operation's own time: its pieces' and the joining of them (links, ends trimmed).
+    merged.timings.update(joining=time.perf_counter() - joining, total=time.perf_counter() - started)
     return merged
 
 
