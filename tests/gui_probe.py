@@ -64,11 +64,10 @@ def task_button(which):
     """The visible OK / Cancel button of the open task dialog."""
     for box in main_window().findChildren(QtGui.QDialogButtonBox):
         try:
-            button = box.button(which)
+            if box.button(which) is not None and box.button(which).isVisible():
+                return box.button(which)
         except RuntimeError:    # a closed dialog's box, deleted by Qt after findChildren listed it
             continue
-        if button is not None and button.isVisible():
-            return button
     return None
 
 
