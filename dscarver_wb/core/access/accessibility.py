@@ -466,16 +466,19 @@ class CutterProbe:
         ring = self._ring(radius, spacing)
         k = len(ring)
         c, d = centres[alive], axes[alive]
-        offsets = ring[None, :, 0, None] * e1[alive][:, None, :] + ring[None, :, 1, None] * e2[alive][:, None, :]
+        # Millions of rays: built in place, and handed to Embree in its float32 without more copies.
+        offsets = ring[None, :, 0, None] * e1[alive][:, None, :]
+        offsets += ring[None, :, 1, None] * e2[alive][:, None, :]
         base = c + start * d
         if kind == "ring":
-            origins = base[:, None, :] + radius * offsets
-            directions = np.broadcast_to(d[:, None, :], origins.shape)
+            offsets *= radius
+            offsets += base[:, None, :]
+            origins = offsets.astype(np.float32).reshape(-1, 3)
+            directions = np.repeat(d.astype(np.float32), k, axis=0)
         else:
-            origins = np.broadcast_to(base[:, None, :], offsets.shape)
-            directions = offsets
-        blocked = self.scene.occluded(origins.reshape(-1, 3), directions.reshape(-1, 3),
-                                      length).reshape(-1, k).any(axis=1)
+            origins = np.repeat(base.astype(np.float32), k, axis=0)
+            directions = offsets.astype(np.float32).reshape(-1, 3)
+        blocked = self.scene.occluded(origins, directions, length).reshape(-1, k).any(axis=1)
         free[alive[blocked]] = False
 
 
