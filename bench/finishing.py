@@ -3,7 +3,7 @@
     .venv/bin/python bench/finishing.py [MESH_DIR] [--only NAME] [--png DIR]
 
 60 mm parts, a 4 mm ball (flutes 8 mm, shank 4 mm), 0.02 mm scallop, the accessibility and
-decomposition defaults, the finishing defaults (3 heat rounds, 20 refinement iterations, points
+decomposition defaults, the finishing defaults (3 heat rounds, 10 refinement iterations, points
 0.1 mm apart). Per mesh: patches, time per patch (mean and worst; the paper's t-bar_P, C++ on a
 4.2 GHz i7-7700), time per stage summed over patches, path length, cutting runs per patch (must
 be 1), and from the project's own simulation (scallop.residual at uniform samples, 1 per

@@ -52,7 +52,9 @@ class FinishSettings:
                                     # choice): on the bracket 98.0% of the reach within 1.1 x target
                                     # (Fermat 97.8%, contour 97.7%), passes along the face's edges
     heat_iterations: int = 3        # rounds of the nonhomogeneous heat method (the paper: 2 to 4)
-    refine_iterations: int = 20     # path refinement iterations (the paper: 40)
+    refine_iterations: int = 10     # path refinement iterations (the paper: 40; on the shared
+                                    # meshes 10 instead of 20 halve the refinement, leave
+                                    # 0.1-0.4 points more within 1.1 x target, 0.2-0.8% more path)
     refine_weights: tuple = (0.1, 0.7, 0.2)   # smoothing, attraction, repulsion (the paper: 0.6,
                                     # 0.2, 0.2, which rounds inner corners faster than attraction
                                     # refills them: 98.6% instead of 99.4% within 1.1 x target on
