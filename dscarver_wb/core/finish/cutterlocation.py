@@ -171,11 +171,17 @@ def locate(contacts: np.ndarray, normals: np.ndarray, axis, cutter: Cutter, surf
     # MOVE_SAMPLE apart; where one would cut in by more than MOVE_TOLERANCE, its deepest sample
     # becomes a location, moved out along the axis (and freed of the shank), until all are clear.
     dirty = np.flatnonzero(runs[:-1] == runs[1:])   # moves to check: all, then those next to changes
+    # The least sampled distance of each move inside a run (inf between runs), kept up to date
+    # as moves change, so that the path is not sampled once more at the end.
+    closest = np.full(max(len(centres) - 1, 0), np.inf)
     for round_ in range(MOVE_ROUNDS):
         if not len(dirty):
             break
         owner, t, samples = _move_samples(centres, dirty)
         d = surface.nearest(samples)[0]
+        closest[dirty] = np.inf
+        np.minimum.at(closest, owner, d)
+        dirty = dirty[:0]
         cut = R - d > MOVE_TOLERANCE
         if not cut.any():
             break
@@ -212,15 +218,21 @@ def locate(contacts: np.ndarray, normals: np.ndarray, axis, cutter: Cutter, surf
         ideal_all = np.insert(ideal_all, move + 1, ideal_cut, axis=0)
         inserted = np.insert(inserted, move + 1, True)
         runs = np.insert(runs, move + 1, runs[move])
+        closest = np.insert(closest, move + 1, np.inf)    # the split moves are both dirty
         dirty = _next_to(move + 1 + np.arange(len(move)), runs)   # where they landed
+    if len(dirty):      # the rounds ran out with moves changed since their last check
+        owner, _, samples = _move_samples(centres, dirty)
+        closest[dirty] = np.inf
+        np.minimum.at(closest, owner, surface.nearest(samples)[0])
     lift = (centres - ideal_all) @ axis
-    owner, distance = _move_distances(centres, runs, surface)
-    cutting = np.unique(owner[R - distance > MOVE_TOLERANCE])
+    cutting = np.flatnonzero(R - closest > MOVE_TOLERANCE)
+    checked = np.isfinite(closest)
     if split and len(cutting):
         breaks = np.r_[False, runs[1:] != runs[:-1]]
         breaks[cutting + 1] = True
         runs = runs[0] + np.cumsum(breaks)
-        distance = distance[~np.isin(owner, cutting)]
+        checked[cutting] = False
+    distance = closest[checked]
     distance = np.concatenate([surface.nearest(centres)[0], distance]) if len(centres) else distance
     margin = float((distance - R).min()) if len(distance) else 0.0
     return CutterLocations(centres, centres - R * axis, lift, inserted, lifted, margin, runs)
