@@ -49,6 +49,10 @@ class CutterLocations:
     collision_lifts: int    # locations lifted to free the shank or holder
     min_clearance: float    # smallest distance centre-to-part minus R over locations and moves
     runs: np.ndarray        # (n,) cutting run of each location; moves between runs are retractions
+    # As `locate` measured them (None once locations are dropped or reordered): each location's
+    # distance to the part, and each move's least sampled one (inf between runs).
+    centre_distance: np.ndarray | None = None
+    move_distance: np.ndarray | None = None
 
     @property
     def count(self) -> int:
@@ -232,10 +236,12 @@ def locate(contacts: np.ndarray, normals: np.ndarray, axis, cutter: Cutter, surf
         breaks[cutting + 1] = True
         runs = runs[0] + np.cumsum(breaks)
         checked[cutting] = False
-    distance = closest[checked]
-    distance = np.concatenate([surface.nearest(centres)[0], distance]) if len(centres) else distance
+    centre_distance = surface.nearest(centres)[0] if len(centres) else np.zeros(0)
+    distance = np.concatenate([centre_distance, closest[checked]])
     margin = float((distance - R).min()) if len(distance) else 0.0
-    return CutterLocations(centres, centres - R * axis, lift, inserted, lifted, margin, runs)
+    closest[runs[:-1] != runs[1:]] = np.inf
+    return CutterLocations(centres, centres - R * axis, lift, inserted, lifted, margin, runs,
+                           centre_distance, closest)
 
 
 def _move_distances(centres: np.ndarray, runs: np.ndarray, surface: NearestPoints) -> tuple:
@@ -259,35 +265,51 @@ def keep_clear(locations: CutterLocations, keep: np.ndarray, surface: NearestPoi
     dropped location whose pose moved onto the kept move (its nearest point there) puts the
     shank or holder into the part is kept too (each location was freed where it was, not on the
     chord); and the smallest clearance of the kept moves."""
-    keep = _ball_clear(locations, keep.copy(), surface, radius)
+    keep, pieces_least = _ball_clear(locations, keep.copy(), surface, radius)
     while free is not None:
         blocked = _bodies_blocked(locations, keep, free)
         if not len(blocked):
             break
         keep[blocked] = True
-        keep = _ball_clear(locations, keep, surface, radius)
+        keep, pieces_least = _ball_clear(locations, keep, surface, radius)
     centres, runs = locations.centres, locations.runs
+    if locations.centre_distance is not None and locations.move_distance is not None:
+        # The kept path's moves are locate's (measured there) or the pieces just checked.
+        index = np.flatnonzero(keep)
+        if not len(index):
+            return keep, 0.0
+        a, b = index[:-1], index[1:]
+        moves = a[(runs[a] == runs[b]) & (b - a == 1)]
+        least = min(float(locations.centre_distance[index].min()),
+                    float(locations.move_distance[moves].min(initial=np.inf)), pieces_least)
+        return keep, least - radius
     kept = centres[keep]
     inside = np.flatnonzero(runs[keep][:-1] == runs[keep][1:])
     samples = np.vstack([kept, segment_samples(kept[inside], kept[inside + 1], MOVE_SAMPLE, centred=True)[2]])
     return keep, float((surface.nearest(samples)[0] - radius).min()) if len(samples) else 0.0
 
 
-def _ball_clear(locations: CutterLocations, keep: np.ndarray, surface: NearestPoints, radius: float) -> np.ndarray:
-    """keep_clear's ball check (in place on `keep`, returned)."""
+def _ball_clear(locations: CutterLocations, keep: np.ndarray, surface: NearestPoints, radius: float) -> tuple:
+    """keep_clear's ball check (in place on `keep`): (keep, the least sampled distance to the
+    part along the kept moves that skip locations)."""
     centres, runs = locations.centres, locations.runs
     index = np.flatnonzero(keep)
     pieces = (runs[index[:-1]] == runs[index[1:]]) & (np.diff(index) > 1)
     a, b = index[:-1][pieces], index[1:][pieces]
+    least = np.inf
     while len(a):
         owner, _, samples = segment_samples(centres[a], centres[b], MOVE_SAMPLE, centred=True)
-        bad = np.unique(owner[radius - surface.nearest(samples)[0] > 0.5 * MOVE_TOLERANCE])
+        closest = np.full(len(a), np.inf)
+        np.minimum.at(closest, owner, surface.nearest(samples)[0])
+        cuts = radius - closest > 0.5 * MOVE_TOLERANCE
+        least = min(least, float(closest[~cuts].min(initial=np.inf)))
+        bad = np.flatnonzero(cuts)
         middle = (a[bad] + b[bad]) // 2
         keep[middle] = True
         a, b = np.r_[a[bad], middle], np.r_[middle, b[bad]]
         pieces = b - a > 1
         a, b = a[pieces], b[pieces]
-    return keep
+    return keep, least
 
 
 def _bodies_blocked(locations: CutterLocations, keep: np.ndarray, free) -> np.ndarray:
