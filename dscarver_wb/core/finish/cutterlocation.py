@@ -181,11 +181,7 @@ def locate(contacts: np.ndarray, normals: np.ndarray, axis, cutter: Cutter, surf
     for round_ in range(MOVE_ROUNDS):
         if not len(dirty):
             break
-        owner, t, samples = _move_samples(centres, dirty)
-        d = surface.nearest(samples)[0]
-        closest[dirty] = np.inf
-        np.minimum.at(closest, owner, d)
-        dirty = dirty[:0]
+        owner, t, samples, d = _measure_moves(closest, centres, dirty, surface)
         cut = R - d > MOVE_TOLERANCE
         if not cut.any():
             break
@@ -224,10 +220,8 @@ def locate(contacts: np.ndarray, normals: np.ndarray, axis, cutter: Cutter, surf
         runs = np.insert(runs, move + 1, runs[move])
         closest = np.insert(closest, move + 1, np.inf)    # the split moves are both dirty
         dirty = _next_to(move + 1 + np.arange(len(move)), runs)   # where they landed
-    if len(dirty):      # the rounds ran out with moves changed since their last check
-        owner, _, samples = _move_samples(centres, dirty)
-        closest[dirty] = np.inf
-        np.minimum.at(closest, owner, surface.nearest(samples)[0])
+    else:       # the rounds ran out with moves changed since their last check
+        _measure_moves(closest, centres, dirty, surface)
     lift = (centres - ideal_all) @ axis
     cutting = np.flatnonzero(R - closest > MOVE_TOLERANCE)
     checked = np.isfinite(closest)
@@ -244,6 +238,16 @@ def locate(contacts: np.ndarray, normals: np.ndarray, axis, cutter: Cutter, surf
                            centre_distance, closest)
 
 
+def _measure_moves(closest: np.ndarray, centres: np.ndarray, moves: np.ndarray, surface: NearestPoints):
+    """Sample the given moves and set their least distance to the part in `closest` (in place);
+    (move, fraction, point, distance) of the samples."""
+    owner, t, samples = _move_samples(centres, moves)
+    distance = surface.nearest(samples)[0]
+    closest[moves] = np.inf
+    np.minimum.at(closest, owner, distance)
+    return owner, t, samples, distance
+
+
 def _move_distances(centres: np.ndarray, runs: np.ndarray, surface: NearestPoints) -> tuple:
     """(move, distance to the part) of samples inside the moves of each run."""
     owner, _, samples = _move_samples(centres, np.flatnonzero(runs[:-1] == runs[1:]))
@@ -258,13 +262,13 @@ def cutting_moves(centres: np.ndarray, runs: np.ndarray, surface: NearestPoints,
 
 
 def keep_clear(locations: CutterLocations, keep: np.ndarray, surface: NearestPoints, radius: float, free=None):
-    """(keep, clearance) for thinning a path to the locations where `keep` holds: a kept move
-    that would cut in by more than half MOVE_TOLERANCE (half what a move of the full path may:
-    thinning must not deepen the path's gouge) gets back the dropped location in its middle,
-    round after round, down to the full path's checked moves; with `free` (bodies_free), a
-    dropped location whose pose moved onto the kept move (its nearest point there) puts the
-    shank or holder into the part is kept too (each location was freed where it was, not on the
-    chord); and the smallest clearance of the kept moves."""
+    """(keep, clearance) for thinning a path (as `locate` returned it, with its distances) to the
+    locations where `keep` holds: a kept move that would cut in by more than half MOVE_TOLERANCE
+    (half what a move of the full path may: thinning must not deepen the path's gouge) gets back
+    the dropped location in its middle, round after round, down to the full path's checked moves;
+    with `free` (bodies_free), a dropped location whose pose moved onto the kept move (its nearest
+    point there) puts the shank or holder into the part is kept too (each location was freed
+    where it was, not on the chord); and the smallest clearance of the kept moves."""
     keep, pieces_least = _ball_clear(locations, keep.copy(), surface, radius)
     while free is not None:
         blocked = _bodies_blocked(locations, keep, free)
@@ -272,21 +276,16 @@ def keep_clear(locations: CutterLocations, keep: np.ndarray, surface: NearestPoi
             break
         keep[blocked] = True
         keep, pieces_least = _ball_clear(locations, keep, surface, radius)
-    centres, runs = locations.centres, locations.runs
-    if locations.centre_distance is not None and locations.move_distance is not None:
-        # The kept path's moves are locate's (measured there) or the pieces just checked.
-        index = np.flatnonzero(keep)
-        if not len(index):
-            return keep, 0.0
-        a, b = index[:-1], index[1:]
-        moves = a[(runs[a] == runs[b]) & (b - a == 1)]
-        least = min(float(locations.centre_distance[index].min()),
-                    float(locations.move_distance[moves].min(initial=np.inf)), pieces_least)
-        return keep, least - radius
-    kept = centres[keep]
-    inside = np.flatnonzero(runs[keep][:-1] == runs[keep][1:])
-    samples = np.vstack([kept, segment_samples(kept[inside], kept[inside + 1], MOVE_SAMPLE, centred=True)[2]])
-    return keep, float((surface.nearest(samples)[0] - radius).min()) if len(samples) else 0.0
+    # The kept path's moves are locate's (measured there) or the pieces just checked.
+    index = np.flatnonzero(keep)
+    if not len(index):
+        return keep, 0.0
+    runs = locations.runs
+    a, b = index[:-1], index[1:]
+    moves = a[(runs[a] == runs[b]) & (b - a == 1)]
+    least = min(float(locations.centre_distance[index].min()),
+                float(locations.move_distance[moves].min(initial=np.inf)), pieces_least)
+    return keep, least - radius
 
 
 def _ball_clear(locations: CutterLocations, keep: np.ndarray, surface: NearestPoints, radius: float) -> tuple:
