@@ -57,7 +57,8 @@ def main():
         times, stage_totals, length, contact, runs = [], dict.fromkeys(STAGES, 0.0), 0.0, 0.0, []
         cells = decomposition.accessibility.cells.mesh
         bound = scallop.path_length_bound(cells.vertices, cells.faces, cutter.ball_radius, target,
-                                          np.flatnonzero(decomposition.face_patch() >= 0))
+                                          np.flatnonzero(decomposition.face_patch() >= 0),
+                                          settings.curvature_scale * cutter.ball_radius)
         heights, unmachinable, lifted, results = [], 0.0, 0.0, []
         rng = np.random.default_rng(0)
         for k in range(len(decomposition.patches)):

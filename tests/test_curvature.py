@@ -48,3 +48,32 @@ def test_torus_has_saddles_inside_and_convexity_outside():
     assert c.k1[inner].mean() == pytest.approx(1.0, rel=0.01)
     assert c.k2[inner].mean() == pytest.approx(-1.0 / 2.0, rel=0.01)
     assert (c.gaussian[inner] < 0).all() and (c.gaussian[outer] > 0).all()
+
+
+def test_curvature_at_a_scale_keeps_a_smooth_shape_true():
+    sphere = icosphere(10.0, 5)
+    c = principal_curvatures(sphere.vertices, sphere.faces, scale=2.0)
+    assert np.allclose(c.k1, 0.1, rtol=0.05) and np.allclose(c.k2, 0.1, rtol=0.05)
+
+
+def test_curvature_at_a_scale_does_not_follow_the_triangles():
+    """The same faceted torus split into ever smaller triangles (the same shape): the 1-ring's
+    tightest concave curvature doubles with each split past the first, the one at a scale stays
+    where the coarse mesh has it, and so does the area a ball of 1.5 x the coarse concave radius
+    would not fit."""
+    from dscarver_wb.core.geometry.mesh import edge_lengths, face_areas
+    from dscarver_wb.core.geometry.remesh import split_into
+    coarse = torus(30.0, 10.0, segments=40, rings=20)
+    scale = 0.6 * float(edge_lengths(coarse.vertices, coarse.faces).mean())
+    original = np.arange(len(coarse.vertices))
+    ring, scaled, ring_unfit, scaled_unfit = [], [], [], []
+    for n in (1, 2, 4, 8):
+        V, F = split_into(coarse.vertices, coarse.faces, n)
+        areas = face_areas(V, F)
+        for k2, tightest, unfit in ((principal_curvatures(V, F).k2, ring, ring_unfit),
+                                    (principal_curvatures(V, F, scale).k2, scaled, scaled_unfit)):
+            tightest.append(np.percentile(k2[original], 1))
+            unfit.append(float((areas * (k2 < 1.5 * ring[0])[F].mean(axis=1)).sum() / areas.sum()))
+    assert ring[-1] < 3.5 * ring[0] < 0 and ring_unfit[0] == 0 and ring_unfit[-1] > 0.01
+    assert np.allclose(scaled, ring[0], rtol=0.15)
+    assert max(scaled_unfit) == 0

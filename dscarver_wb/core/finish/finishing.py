@@ -61,6 +61,8 @@ class FinishSettings:
                                     # a flat square)
     edge_ratio: float = 0.4         # refined edges (3 in 4) at most this times the flat gap
     margin: float = 0.95            # gaps are shrunk by this (the authors' choice)
+    curvature_scale: float = 0.25   # curvature at this times the ball radius (core.curvature):
+                                    # the gaps and the ball's fit the same on a mesh of any fineness
     point_spacing: float = 0.1      # mm between path points
     chord_share: float = 0.1        # points dropped within this share of the scallop (along the
                                     # surface normal) of the moves between the kept ones
@@ -79,6 +81,9 @@ class FinishSettings:
         if self.zigzag_stepover not in ZIGZAG_STEPOVERS.keys:
             raise InputError(f"unknown zigzag stepover '{self.zigzag_stepover}'", None,
                              "choose " + " or ".join(ZIGZAG_STEPOVERS.keys))
+        if not 0 <= self.curvature_scale < float("inf"):
+            raise InputError("the curvature scale must be a fraction of the ball radius, 0 or more", None,
+                             "keep 0.25 (0: the mesh's own 1-ring)")
         if not (0 < self.margin <= 1) or not (0 < self.edge_ratio <= 1):
             raise InputError("margin and edge ratio must lie in (0, 1]", None, "keep 0.95 and 0.4")
         if self.heat_iterations < 0 or self.refine_iterations < 0:
@@ -206,18 +211,20 @@ def _splits(V, F, edge: float) -> int:
     return int(max(1, np.ceil(np.percentile(edge_lengths(V, F), 75) / edge))) if len(F) else 1
 
 
-def _refine_patch(V, F, edge: float, name: str | None = None, budget: int | None = None):
+def _refine_patch(V, F, edge: float, name: str | None = None, budget: int | None = None,
+                  curvature_scale: float = 0.0):
     """Each face split n x n (_splits: the face count grows by n^2, not by powers of 4), carrying
     normals and curvature tensors computed on the unrefined patch (a refined flat facet has no
-    curvature of its own). More faces than `budget` (the machine's, core.finish.budget, by
-    default) is an InputError. Returns the refined arrays and n."""
+    curvature of its own) at `curvature_scale` mm (core.curvature). More faces than `budget`
+    (the machine's, core.finish.budget, by default) is an InputError. Returns the refined arrays
+    and n."""
     splits = _splits(V, F, edge)
     budget = memory.face_budget() if budget is None else budget
     if len(F) * splits ** 2 > budget:
         raise InputError(f"the patch would need {len(F) * splits ** 2:.3g} triangles at this scallop, more "
                          f"than the {budget:.3g} this machine's memory allows at once", name,
                          "finish it in pieces (finish_surface does) or accept a larger scallop height")
-    curvature = principal_curvatures(V, F)
+    curvature = principal_curvatures(V, F, curvature_scale)
     attributes = np.hstack([V, curvature.normals, curvature.tensors.reshape(-1, 9)])
     attributes, F = split_into(attributes, F, splits)
     V = attributes[:, :3]
@@ -267,7 +274,7 @@ def finish_surface(surface: TriMesh, axis, cutter: Cutter, settings: FinishSetti
         return _finish_in_pieces(surface, axis, cutter, settings, part, queries, growth, budget, begin, entry)
     begin("refining the patch", 0.0)
     V, F, normals, tensors, _ = _refine_patch(surface.vertices, surface.faces, settings.edge_ratio * flat,
-                                              surface.name, budget)
+                                              surface.name, budget, settings.curvature_scale * R)
     lap("refine")
     project = SurfaceProjector(V, F, normals)
     vertex_tree = cKDTree(V)
@@ -471,7 +478,7 @@ def finish_pieces(surface: TriMesh, axis, cutter: Cutter, settings: FinishSettin
     axis = axis / np.linalg.norm(axis)
     flat = flat_gap(R, settings.scallop)
     V, F, normals, tensors, _ = _refine_patch(surface.vertices, surface.faces, settings.edge_ratio * flat,
-                                              surface.name)
+                                              surface.name, curvature_scale=settings.curvature_scale * R)
     clock.lap("refine")
     pieces, refined_piece = face_components(F, len(V))
     vertex_piece = np.zeros(len(V), np.int64)

@@ -68,12 +68,13 @@ def gap(radius: float, height: float, curvature: np.ndarray) -> tuple[np.ndarray
 GAP_CLAMP = (0.25, 2.0)     # the scallop field's gap range, in flat gaps (core.heat)
 
 
-def path_length_bound(V: np.ndarray, F: np.ndarray, radius: float, height: float, faces=None) -> float:
+def path_length_bound(V: np.ndarray, F: np.ndarray, radius: float, height: float, faces=None,
+                      curvature_scale: float = 0.0) -> float:
     """L*, mm: no path holding `height` on the surface (V, F), or on its `faces` only (e.g. those
-    the patches finish), is shorter (module doc). Curvature per vertex on the whole surface
-    (core.curvature), 1 / g averaged over each face's corners."""
+    the patches finish), is shorter (module doc). Curvature per vertex on the whole surface at
+    `curvature_scale` mm (core.curvature), 1 / g averaged over each face's corners."""
     flat = flat_gap(radius, height)
-    widest, _ = gap(radius, height, principal_curvatures(V, F).k2)
+    widest, _ = gap(radius, height, principal_curvatures(V, F, curvature_scale).k2)
     widest = np.clip(widest, GAP_CLAMP[0] * flat, GAP_CLAMP[1] * flat)
     per_face = face_areas(V, F) * (1.0 / widest)[F].mean(axis=1)
     return float(per_face.sum() if faces is None else per_face[faces].sum())

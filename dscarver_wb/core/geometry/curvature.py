@@ -3,15 +3,38 @@
 Sign convention: with outward normals, convex regions have positive curvature (a sphere of radius r
 has k1 = k2 = +1/r) and concave ones negative; k1 >= k2. The scallop formula of the finishing stage
 uses the normal curvature across the path with this same sign.
+
+At a stated scale (`scale`, mm: the finishing stage asks for a quarter of the ball radius), not the
+triangles': the 1-ring estimate averages the surface over about RING_SPREAD mean edges, so on a fine
+mesh it sees the creases a coarse one averages away (the 60 mm bunny split 8 x 8, the same shape:
+the 1st percentile of k2 at the original vertices -3.04 against -0.59 /mm, 3.9 x the area where a
+2 mm ball does not fit). The tensors (and, where the mesh is finer still, the normals) are
+therefore diffused further by one implicit heat step, (M + t K) X = M X0 (cotangent stiffness K,
+Voronoi mass M, CHOLMOD), whose spread sqrt(2 t) makes up the rest of the scale:
+2 t = scale^2 - (RING_SPREAD * the vertex's mean edge)^2; nothing where the mesh is already
+that coarse.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import igl
 import numpy as np
+import scipy.sparse as sp
+from sksparse.cholmod import cholesky
 
-from .mesh import corner_sums, face_areas, face_normals, vertex_normals
+from .mesh import corner_sums, edge_lengths, face_areas, face_normals, vertex_normals
+
+# The spread of the 1-ring estimate, in mean edges. Measured on the 60 mm bunny split 1 x 1 to
+# 8 x 8 with a quarter of a 2 mm ball as scale: the area where the ball does not fit (k2 < -1/R)
+# 178, 202, 202, 194 mm^2 at 0.6 (185, 280, 216, 195 at 1.0; 68, 165, 190, 189 with every level
+# diffused over the whole scale; 185, 350, 536, 725 at the 1-ring's own).
+RING_SPREAD = 0.6
+# The normals are diffused only where the mesh is finer still: on a coarse facet the finishing
+# interpolates the corners' normals, which is what the ball should follow there (diffusing the
+# 60 mm bunny's at 0.6 cost 0.7 points of its surface within 1.1 x the target, at 1.5 nothing).
+NORMAL_SPREAD = 1.5
 
 
 @dataclass(frozen=True)
@@ -44,10 +67,53 @@ def normal_curvature(tensors: np.ndarray, normals: np.ndarray, directions: np.nd
     return np.einsum("ij,ijk,ik->i", t, tensors, t)
 
 
-def principal_curvatures(V: np.ndarray, F: np.ndarray) -> Curvature:
+def principal_curvatures(V: np.ndarray, F: np.ndarray, scale: float = 0.0) -> Curvature:
     """Principal curvatures and directions at every vertex from per-face shape operators
-    averaged to the vertices (Rusinkiewicz 2004)."""
+    averaged to the vertices (Rusinkiewicz 2004), at `scale` mm (module doc; 0: the 1-ring's)."""
     normals = vertex_normals(V, F)
+    tensors = _ring_tensors(V, F, normals)
+    if scale > 0 and len(F):
+        # Each vertex's own edges: a scan's mesh is fine in one place and coarse in another.
+        ring = corner_sums(F, edge_lengths(V, F).mean(axis=1), len(V))
+        ring /= np.maximum(corner_sums(F, np.ones(len(F)), len(V)), 1.0)
+        times = 0.5 * np.maximum(scale ** 2 - (RING_SPREAD * ring) ** 2, 0.0)
+        normal_times = 0.5 * np.maximum(scale ** 2 - (NORMAL_SPREAD * ring) ** 2, 0.0)
+        upper = np.triu_indices(3)
+        if times.any():
+            smooth = _diffused(V, F, tensors[:, upper[0], upper[1]], times)
+            tensors = np.empty_like(tensors)
+            tensors[:, upper[0], upper[1]] = smooth
+            tensors[:, upper[1], upper[0]] = smooth
+        if normal_times.any():
+            # On a fine mesh of a faceted shape the 1-ring's normals are the facets' own, and a
+            # ball set on them jumps at every facet edge (the 60 mm bunny's largest patch split
+            # 4 x 4: 14% more tip path for the same contact path, 1.5% less when diffused).
+            smooth = _diffused(V, F, normals, normal_times)
+            length = np.linalg.norm(smooth, axis=1, keepdims=True)
+            normals = np.where(length > 1e-12, smooth / np.maximum(length, 1e-300), normals)
+    return _principal(normals, tensors)
+
+
+def _diffused(V: np.ndarray, F: np.ndarray, values: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """One implicit heat step on per-vertex values (n, k), for a time that varies over the
+    surface: each edge's cotangent weight times the mean of its ends' times, so a constant field
+    stays constant."""
+    K = (-igl.cotmatrix(V, F)).tocoo()
+    off = (K.row != K.col) & np.isfinite(K.data)        # a sliver's cotangent: no coupling through it
+    rows, cols = K.row[off], K.col[off]
+    weights = K.data[off] * 0.5 * (times[rows] + times[cols])
+    stiffness = sp.csc_matrix((weights, (rows, cols)), shape=K.shape)
+    stiffness = stiffness - sp.diags(np.asarray(stiffness.sum(axis=1)).ravel())
+    mass = igl.massmatrix(V, F, igl.MASSMATRIX_TYPE_VORONOI).diagonal()
+    mass = np.maximum(np.nan_to_num(mass), 1e-12 * max(float(mass.max(initial=0.0)), 1e-300))
+    # AMD ordering: half the time of CHOLMOD's own choice on the 1.83M-face bunny (6.5 s, 11.9 s).
+    solve = cholesky(sp.csc_matrix(sp.diags(mass) + stiffness), ordering_method="amd")
+    return solve(mass[:, None] * values)
+
+
+def _ring_tensors(V: np.ndarray, F: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """Per-face shape operators averaged onto the vertices (a third of each face's area), world
+    coordinates, symmetric, not yet projected into the tangent planes."""
     # Face frame (u along the first edge, v in the face plane).
     a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
     nf = face_normals(V, F)
@@ -79,6 +145,11 @@ def principal_curvatures(V: np.ndarray, F: np.ndarray) -> Curvature:
     tensors = corner_sums(F, weights[:, None, None] * face_tensor, len(V))
     totals = corner_sums(F, weights, len(V))
     tensors /= np.maximum(totals, 1e-300)[:, None, None]
+    return tensors
+
+
+def _principal(normals: np.ndarray, tensors: np.ndarray) -> Curvature:
+    """Tensors projected into each tangent plane, symmetrised and eigen-decomposed."""
     P = np.eye(3) - np.einsum("ni,nj->nij", normals, normals)
     tensors = P @ tensors @ P
     tensors = 0.5 * (tensors + tensors.transpose(0, 2, 1))
