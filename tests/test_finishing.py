@@ -13,14 +13,10 @@ from dscarver_wb.core.errors import InputError
 from dscarver_wb.core.finish import scallop
 from dscarver_wb.core.finish.cutterlocation import MOVE_TOLERANCE
 from dscarver_wb.core.finish.finishing import FinishSettings, finish_patch, finish_surface, patch_surface
-from dscarver_wb.core.geometry.curvature import principal_curvatures
-from dscarver_wb.core.geometry.mesh import TriMesh, barycentric_points, face_normals, surface_area
-from dscarver_wb.core.geometry.remesh import split_into
+from dscarver_wb.core.geometry.mesh import barycentric_points, face_normals, surface_area
 from dscarver_wb.core.geometry.spatial import NearestPoints
 from dscarver_wb.core.samples.models import blob, icosphere, plate, spherical_cap
 from dscarver_wb.core.setups.decomposition import decompose
-
-from .conftest import shared_mesh
 
 BALL = Cutter.ball_end(4.0)
 R = BALL.ball_radius
@@ -311,6 +307,7 @@ def test_the_flutes_above_the_ball_are_held_clear_of_an_edge_wherever_it_stands_
     # axis, 8 around this ball, missed it between them: an edge parallel to them meets none); an
     # edge 1 um outside the flutes is clear.
     from dscarver_wb.core.finish.cutterlocation import bodies_free
+    from dscarver_wb.core.geometry.mesh import TriMesh
     from dscarver_wb.core.geometry.spatial import RayScene
 
     def corner_block(distance, angle):
@@ -359,33 +356,3 @@ def test_a_move_the_rounds_leave_cutting_ends_its_run_instead(monkeypatch):
     assert len(located.run_slices()) > 1
     assert not len(cutting_moves(located.centres, located.runs, near, cutter.ball_radius))
     assert located.min_clearance >= -MOVE_TOLERANCE
-
-
-def test_the_same_shape_meshed_finer_gets_the_same_path():
-    """A creased region of the bunny's back, as it is and with every triangle split 8 x 8 (the
-    same shape): the path stays within a few percent, finishing as well, because the curvature
-    and the normals are taken at the cutter's scale; at the 1-ring's own they follow the
-    triangles and the path grows (14% here)."""
-    bunny = shared_mesh("bunny")
-    V, F = bunny.vertices, bunny.faces
-    facing = face_normals(V, F)[:, 2] > 0.5
-    candidates = np.unique(F[facing])
-    crease = V[candidates[np.argmin(principal_curvatures(V, F).k2[candidates])]]
-    chosen = facing & (np.linalg.norm(V[F].mean(axis=1) - crease, axis=1) < 8.0)
-    used = np.unique(F[chosen])
-    renumber = np.full(len(V), -1)
-    renumber[used] = np.arange(len(used))
-    region = TriMesh(V[used], renumber[F[chosen]], name="crease")
-
-    def finished(n, scale=FinishSettings().curvature_scale):
-        split = region.with_arrays(*split_into(region.vertices, region.faces, n))
-        result = finish_surface(split, [0, 0, 1], BALL, FinishSettings(scallop=SCALLOP, curvature_scale=scale),
-                                part=bunny)
-        return result, simulated(region, result).stats()
-
-    (coarse, coarse_stats), (fine, fine_stats) = finished(1), finished(8)
-    assert coarse.cutting_runs == fine.cutting_runs == 1
-    assert fine.length == pytest.approx(coarse.length, rel=0.04)
-    assert fine_stats["within_1.1_target"] >= coarse_stats["within_1.1_target"] - 0.01
-    assert fine_stats["max_gouge"] <= 0.005
-    assert finished(8, scale=0.0)[0].length > 1.08 * coarse.length

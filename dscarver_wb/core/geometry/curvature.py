@@ -5,14 +5,13 @@ has k1 = k2 = +1/r) and concave ones negative; k1 >= k2. The scallop formula of 
 uses the normal curvature across the path with this same sign.
 
 At a stated scale (`scale`, mm: the finishing stage asks for a quarter of the ball radius), not the
-triangles': the 1-ring estimate averages the surface over about RING_SPREAD mean edges, so on a fine
-mesh it sees the creases a coarse one averages away (the 60 mm bunny split 8 x 8, the same shape:
-the 1st percentile of k2 at the original vertices -3.04 against -0.59 /mm, 3.9 x the area where a
-2 mm ball does not fit). The tensors (and, where the mesh is finer still, the normals) are
-therefore diffused further by one implicit heat step, (M + t K) X = M X0 (cotangent stiffness K,
-Voronoi mass M, CHOLMOD), whose spread sqrt(2 t) makes up the rest of the scale:
-2 t = scale^2 - (RING_SPREAD * the vertex's mean edge)^2; nothing where the mesh is already
-that coarse.
+triangles': the 1-ring estimate averages the surface over about an edge, so on a fine mesh it sees
+the creases a coarse one averages away (the 60 mm bunny split 8 x 8, the same shape: the 1st
+percentile of k2 at the original vertices -3.04 against -0.59 /mm, 3.9 x the area where a 2 mm
+ball does not fit). Where the mesh is finer than the scale, the tensors are therefore diffused by
+one implicit heat step, (M + t K) X = M X0 (cotangent stiffness K, Voronoi
+mass M, CHOLMOD), whose spread sqrt(2 t) makes up the rest of the scale:
+2 t = scale^2 - (RING_SPREAD * the vertex's mean edge)^2; nothing where the mesh is coarser.
 """
 
 from __future__ import annotations
@@ -28,13 +27,9 @@ from .mesh import corner_sums, edge_lengths, face_areas, face_normals, vertex_no
 
 # The spread of the 1-ring estimate, in mean edges. Measured on the 60 mm bunny split 1 x 1 to
 # 8 x 8 with a quarter of a 2 mm ball as scale: the area where the ball does not fit (k2 < -1/R)
-# 178, 202, 202, 194 mm^2 at 0.6 (185, 280, 216, 195 at 1.0; 68, 165, 190, 189 with every level
-# diffused over the whole scale; 185, 350, 536, 725 at the 1-ring's own).
+# 178, 202, 202, 194 mm^2 at 0.6 (185, 286, 228, 212 at 1.0; 185, 350, 266, 221 at 1.5; 185, 350,
+# 536, 725 at the 1-ring's own).
 RING_SPREAD = 0.6
-# The normals are diffused only where the mesh is finer still: on a coarse facet the finishing
-# interpolates the corners' normals, which is what the ball should follow there (diffusing the
-# 60 mm bunny's at 0.6 cost 0.7 points of its surface within 1.1 x the target, at 1.5 nothing).
-NORMAL_SPREAD = 1.5
 
 
 @dataclass(frozen=True)
@@ -77,20 +72,15 @@ def principal_curvatures(V: np.ndarray, F: np.ndarray, scale: float = 0.0) -> Cu
         ring = corner_sums(F, edge_lengths(V, F).mean(axis=1), len(V))
         ring /= np.maximum(corner_sums(F, np.ones(len(F)), len(V)), 1.0)
         times = 0.5 * np.maximum(scale ** 2 - (RING_SPREAD * ring) ** 2, 0.0)
-        normal_times = 0.5 * np.maximum(scale ** 2 - (NORMAL_SPREAD * ring) ** 2, 0.0)
-        upper = np.triu_indices(3)
         if times.any():
+            # The tensors only: the normals stay the facets' own, which the ball really follows
+            # (diffusing them too lifted it off fandisk's flat faces and cost fertility and the
+            # rabbit 1.5 and 1.1 points of their surface within 1.1 x the target).
+            upper = np.triu_indices(3)
             smooth = _diffused(V, F, tensors[:, upper[0], upper[1]], times)
             tensors = np.empty_like(tensors)
             tensors[:, upper[0], upper[1]] = smooth
             tensors[:, upper[1], upper[0]] = smooth
-        if normal_times.any():
-            # On a fine mesh of a faceted shape the 1-ring's normals are the facets' own, and a
-            # ball set on them jumps at every facet edge (the 60 mm bunny's largest patch split
-            # 4 x 4: 14% more tip path for the same contact path, 1.5% less when diffused).
-            smooth = _diffused(V, F, normals, normal_times)
-            length = np.linalg.norm(smooth, axis=1, keepdims=True)
-            normals = np.where(length > 1e-12, smooth / np.maximum(length, 1e-300), normals)
     return _principal(normals, tensors)
 
 
@@ -101,7 +91,9 @@ def _diffused(V: np.ndarray, F: np.ndarray, values: np.ndarray, times: np.ndarra
     K = (-igl.cotmatrix(V, F)).tocoo()
     off = (K.row != K.col) & np.isfinite(K.data)        # a sliver's cotangent: no coupling through it
     rows, cols = K.row[off], K.col[off]
-    weights = K.data[off] * 0.5 * (times[rows] + times[cols])
+    # Obtuse triangles' negative weights dropped: with times varying per edge the stiffness is no
+    # longer a finite-element one, and only non-negative weights keep it positive (maxplanck).
+    weights = np.minimum(K.data[off], 0.0) * 0.5 * (times[rows] + times[cols])
     stiffness = sp.csc_matrix((weights, (rows, cols)), shape=K.shape)
     stiffness = stiffness - sp.diags(np.asarray(stiffness.sum(axis=1)).ravel())
     mass = igl.massmatrix(V, F, igl.MASSMATRIX_TYPE_VORONOI).diagonal()
