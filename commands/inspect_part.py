@@ -24,6 +24,8 @@ class InspectPart:
         from dscarver_wb import report
         from dscarver_wb.app.partmesh import mesh_from_object
         from dscarver_wb.core.errors import DSCarverError
+        from dscarver_wb.core.access.cutter import Cutter
+        from dscarver_wb.core.finish.finishing import FinishSettings
         from dscarver_wb.core.geometry.inspection import part_facts
         from dscarver_wb.core.geometry.validation import validate
 
@@ -31,7 +33,8 @@ class InspectPart:
         try:
             mesh = mesh_from_object(obj)
             checked = validate(mesh)
-            text = report.inspection(part_facts(mesh, checked), checked)
+            scale = FinishSettings().curvature_scale * Cutter().ball_radius
+            text = report.inspection(part_facts(mesh, checked, scale), checked)
         except DSCarverError as exc:
             FreeCAD.Console.PrintError(f"DSCarver: {exc}\n")
             return

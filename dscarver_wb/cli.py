@@ -1,6 +1,6 @@
 """The `dscarver` command line, running inside FreeCAD's interpreter (the venv made from it).
 
-    dscarver inspect MESH [--scale-to MM] [--open] [--repair STEPS --write OUT] [--json]
+    dscarver inspect MESH [--scale-to MM] [--open] [--ball-diameter MM] [--repair STEPS --write OUT] [--json]
     dscarver inspect DOC.FCStd --object NAME
     dscarver sample-model NAME OUT | --list
     dscarver accessibility MESH [--scale-to MM] [cutter sizes] [--cells N] [--directions N]
@@ -99,7 +99,7 @@ def cmd_inspect(args) -> int:
             meshio.write_mesh(temporary, mesh)
         print(f"wrote {args.write}")
     checked = validation.validate(mesh, closed=not args.open)
-    facts = part_facts(mesh, checked)
+    facts = part_facts(mesh, checked, FINISH.curvature_scale * args.ball_diameter / 2.0)
     if args.json:
         facts["issues"] = [{"code": i.code, "severity": i.severity, "message": i.message,
                             "where": i.where, "fix": i.fix, "count": i.count} for i in checked.issues]
@@ -626,6 +626,9 @@ def parser() -> argparse.ArgumentParser:
     inspect.add_argument("--scale-to", type=LENGTH, metavar="MM",
                          help="scale uniformly so the longest side is MM millimetres")
     inspect.add_argument("--open", action="store_true", help="the part is an open surface (boundaries allowed)")
+    inspect.add_argument("--ball-diameter", "--cutter-diameter", dest="ball_diameter", type=LENGTH,
+                         default=CUTTER.diameter, metavar="MM",
+                         help=f"the curvature also at this ball's scale, as finishing takes it (default {CUTTER.diameter:g})")
     inspect.add_argument("--repair", metavar="STEPS",
                          help="comma-separated repairs to apply first: " + ", ".join(
                              f"{k} ({v})" for k, v in validation.REPAIR_HELP.items()))

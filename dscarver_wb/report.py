@@ -56,6 +56,10 @@ def inspection(facts: dict, report) -> str:
         lines.append("  concave radius  " + (f"{radius:.2f} mm at the 1st percentile (a ball of larger "
                                              "radius cannot reach the tightest hollows)"
                                              if radius else "none: the surface is convex"))
+        if "curvature_scale_mm" in facts:
+            radius = facts["tightest_concave_radius_p1_at_scale"]
+            lines.append("                  " + (f"{radius:.2f} mm" if radius else "none") + " at the cutter's scale "
+                         f"(the curvature over {facts['curvature_scale_mm']:.2f} mm, as finishing takes it)")
     if facts.get("self_intersecting_pairs") is not None:
         lines.append(f"  self-intersect  {facts['self_intersecting_pairs']} face pairs")
     if report.ok and not report.warnings:

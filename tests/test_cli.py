@@ -37,6 +37,25 @@ def test_inspect_json_facts():
     assert facts["curvature"]["k1_max"] > 0 > facts["curvature"]["k2_min"]
 
 
+def test_inspect_gives_the_tightest_hollow_at_the_cutters_scale_whatever_the_mesh(tmp_path):
+    """The bunny as it is and with every triangle split 4 x 4 (the same shape): the 1-ring's
+    tightest concave radius shrinks with the triangles, the one at the cutter's scale does not."""
+    from dscarver_wb.core.geometry.remesh import split_into
+    bunny = shared_mesh("bunny")
+    split = tmp_path / "bunny-x16.ply"
+    meshio.write_mesh(split, bunny.with_arrays(*split_into(bunny.vertices, bunny.faces, 4)))
+    ring, scaled = [], []
+    for path in (SHARED_MESHES / "bunny.obj", split):
+        facts = json.loads(run("inspect", path, "--scale-to", 60, "--ball-diameter", 4, "--json").stdout)
+        assert facts["curvature_scale_mm"] == pytest.approx(0.5)
+        ring.append(facts["tightest_concave_radius_p1"])
+        scaled.append(facts["tightest_concave_radius_p1_at_scale"])
+    assert ring[1] < 0.6 * ring[0]
+    assert scaled[1] == pytest.approx(scaled[0], rel=0.1)
+    text = run("inspect", SHARED_MESHES / "bunny.obj", "--scale-to", 60).stdout
+    assert f"{scaled[0]:.2f} mm at the cutter's scale (the curvature over 0.50 mm" in text
+
+
 def test_inspect_bad_mesh_exits_1_with_the_problem(tmp_path):
     bunny = shared_mesh("bunny")
     path = tmp_path / "holey.stl"
