@@ -9,9 +9,9 @@ triangles': the 1-ring estimate averages the surface over about an edge, so on a
 the creases a coarse one averages away (the 60 mm bunny split 8 x 8, the same shape: the 1st
 percentile of k2 at the original vertices -3.04 against -0.59 /mm, 3.9 x the area where a 2 mm
 ball does not fit). Where the mesh is finer than the scale, the tensors are therefore diffused by
-one implicit heat step, (M + t K) X = M X0 (cotangent stiffness K, Voronoi
-mass M, CHOLMOD), whose spread sqrt(2 t) makes up the rest of the scale:
-2 t = scale^2 - (RING_SPREAD * the vertex's mean edge)^2; nothing where the mesh is coarser.
+one implicit heat step, (M + t K) X = M X0 (cotangent stiffness K, Voronoi mass M, CHOLMOD),
+whose spread sqrt(2 t) makes up the rest of the scale: 2 t = scale^2 - (RING_SPREAD * the
+vertex's mean edge)^2; nothing where the mesh is coarser.
 """
 
 from __future__ import annotations
