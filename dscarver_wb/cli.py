@@ -44,6 +44,8 @@ import json
 import math
 import os
 import sys
+import threading
+import time
 
 import numpy as np
 
@@ -785,6 +787,21 @@ def add_accessibility_arguments(command) -> None:
                          help="the part is an open surface to finish (a relief on its stock)")
 
 
+def _end_if_held(status: int, grace_s: float = 1.0) -> None:
+    """Exit now when a thread would hold the stopped program open: the interpreter's exit joins
+    every thread, and a worker pool's thread left blocked on a pipe by a killed worker would
+    never end. Nothing is left to write (the run stopped), so skipping the exit's clean-up is safe."""
+    deadline = time.monotonic() + grace_s
+    for thread in threading.enumerate():
+        if thread is threading.current_thread() or thread.daemon:
+            continue
+        thread.join(max(0.0, deadline - time.monotonic()))
+        if thread.is_alive():
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(status)
+
+
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
     progress.handle_signals()
@@ -793,6 +810,8 @@ def main(argv=None) -> int:
     except Interrupted as exc:
         print(f"dscarver: {exc.problem}: stopped; nothing was written, an earlier result is as it was",
               file=sys.stderr)
+        if argv is None:        # the program itself, not a caller's function
+            _end_if_held(128 + exc.signal_number)
         return 128 + exc.signal_number
     except WriteError as exc:
         print(f"dscarver: error: {exc}", file=sys.stderr)

@@ -519,6 +519,7 @@ def write_outputs(carving: Carving, folder, model_file: str, listener=None, scal
             raise
         if listener:
             listener(f"putting the result in place ({folder.target})", 1.0)
+        progress.check()    # a signal FreeCAD's post swallowed (it catches what it calls) stops here
         with progress.deferred():
             folder.commit(stage, names.files)
     return report
@@ -528,6 +529,7 @@ def _write_staged(carving: Carving, stage: str, names: ResultNames, listener, sc
     o = carving.options
     started = time.perf_counter()
     for k, (plan, job, ops) in enumerate(carving.jobs):
+        progress.check()
         if listener:
             listener(f"post-processing {plan.name} ({o.post})", k / max(1, len(carving.jobs)))
         path = os.path.join(stage, names.program(k))

@@ -32,6 +32,7 @@ from concurrent.futures import ProcessPoolExecutor, TimeoutError as FutureTimeou
 from contextlib import contextmanager
 
 from . import progress
+from ..core.errors import Cancelled
 from ..environment import VENV
 
 DEFAULT_WORKERS = max(1, min(2, os.cpu_count() or 1))
@@ -82,12 +83,30 @@ def workers(count: int = DEFAULT_WORKERS):
         for future in pending.values():
             future.cancel()
         processes = list(getattr(pool, "_processes", {}).values())
+        pipe_ends = _parent_pipe_ends(pool)
         pool.shutdown(wait=False, cancel_futures=True)
         for process in processes:       # a stopped run does not wait for a call in flight
             if process.is_alive():
                 process.terminate()
         for process in processes:
             process.join(5)
+        for end in pipe_ends:
+            end.close()
+
+
+def _parent_pipe_ends(pool) -> list:
+    """The pool's pipe ends this process holds only because it made the pipes: the call queue's
+    reading end and the result queue's writing end. Once the workers are gone, closing them lets
+    the pool's threads end: a call being fed to a killed worker then breaks its pipe (a feeder
+    blocked in write, joined at exit, would hang the process for ever) and a result a killed
+    worker sent half of reads as the end of the pipe (not a recv() waiting for the rest)."""
+    ends = []
+    for queue, name in ((getattr(pool, "_call_queue", None), "_reader"),
+                        (getattr(pool, "_result_queue", None), "_writer")):
+        end = getattr(queue, name, None)
+        if end is not None and hasattr(end, "close"):
+            ends.append(end)
+    return ends
 
 
 def count() -> int:
@@ -130,6 +149,9 @@ def call(function, args: tuple, kwargs: dict, progress_report=None):
     future = _state["pending"].pop(_digest(function, args, kwargs), None) if _state["pending"] else None
     if future is not None:
         while True:
+            # A stopped run ends here at once: FreeCAD goes on recomputing the remaining
+            # operations after one raised, and each would wait a poll for its result first.
+            progress.check()
             try:
                 return future.result(timeout=POLL_S)
             except FutureTimeout:
@@ -137,6 +159,8 @@ def call(function, args: tuple, kwargs: dict, progress_report=None):
                     progress_report("on another core", 0.5)
                 else:
                     progress.check()
+            except Cancelled:       # a signal that came while waiting
+                raise
             except Exception:       # the worker failed (or died): this process finds out why
                 break
     return function(*args, **kwargs, progress=progress_report)
@@ -152,11 +176,14 @@ def map_calls(function, arguments: list) -> list:
     results = []
     for future, args in zip(futures, arguments):
         while True:
+            progress.check()
             try:
                 results.append(future.result(timeout=POLL_S))
                 break
             except FutureTimeout:
                 progress.check()
+            except Cancelled:
+                raise
             except Exception:       # noqa: BLE001 - this process finds out why
                 results.append(function(*args))
                 break
