@@ -363,12 +363,20 @@ def probe_points(cells: SurfaceCells) -> Probes:
 
 
 def rest_ball(surface: NearestPoints, points: np.ndarray, normals: np.ndarray, radius: float,
-              clearance: float, closed: bool = True, steps: int = 16) -> tuple[np.ndarray, np.ndarray]:
+              clearance: float, closed: bool = True, steps: int = 16,
+              scene: RayScene | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Ball centres resting against the surface over each point, and the material left there.
 
     The ball starts tangent at the point; wherever it cuts into the surface it is pushed off the
     nearest point until it touches nothing. Returns (centres, residual mm); residual is inf where
-    the ball cannot come out (its centre ends inside the part: a slot narrower than the ball)."""
+    the ball cannot come out (its centre ends inside the part: a slot narrower than the ball).
+    A closed part's inside tests are rays in `scene` when given (cheap per step, where the winding
+    number's tree is built again on every one)."""
+    def is_inside(centres_now):
+        if closed and scene is not None:
+            return scene.inside(centres_now)
+        return surface.inside(centres_now, closed)
+
     centres = points + radius * normals
     stuck = np.zeros(len(points), dtype=bool)
     active = np.arange(len(points))
@@ -376,7 +384,7 @@ def rest_ball(surface: NearestPoints, points: np.ndarray, normals: np.ndarray, r
         distance, nearest, _ = surface.nearest(centres[active])
         cutting = distance < radius - 1e-9 * radius
         active, distance, nearest = active[cutting], distance[cutting], nearest[cutting]
-        inside = surface.inside(centres[active], closed)
+        inside = is_inside(centres[active])
         stuck[active[inside]] = True
         active, distance, nearest = active[~inside], distance[~inside], nearest[~inside]
         if not len(active):
@@ -516,8 +524,9 @@ def analyse(mesh: TriMesh, cutter: Cutter, settings: AccessibilitySettings = Acc
     lap("cells")
     probes = probe_points(cells)
     R = cutter.ball_radius
+    scene = RayScene(mesh)
     centres, residual = rest_ball(NearestPoints(mesh), probes.points, probes.normals, R,
-                                  settings.clearance, closed=not settings.open_surface)
+                                  settings.clearance, closed=not settings.open_surface, scene=scene)
     fits = residual <= settings.tolerance_for(cutter)
     counts["probes"] = len(probes.points)
     lap("ball fit")
@@ -533,7 +542,6 @@ def analyse(mesh: TriMesh, cutter: Cutter, settings: AccessibilitySettings = Acc
     tilt = np.cos(np.radians(settings.tilt_limit)) + ANGLE_EPS
     within = directions @ orientations.T > tilt
     usable = within.any(axis=1)  # directions no orientation could use need no rays
-    scene = RayScene(mesh)
     probe = CutterProbe(scene, cutter, settings.clearance)
     n = cells.count
 

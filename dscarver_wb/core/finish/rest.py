@@ -210,7 +210,8 @@ class ReachProbe:
         faces = np.asarray(faces)
         V, F = self.mesh.vertices, self.mesh.faces
         points = np.vstack([self.centroids[faces]] + [V[F[faces, k]] for k in range(3)])
-        _, left = rest_ball(self.near, points, np.tile(self.normals[faces], (4, 1)), cutter.ball_radius, 0.01)
+        _, left = rest_ball(self.near, points, np.tile(self.normals[faces], (4, 1)), cutter.ball_radius, 0.01,
+                            scene=self.scene)
         return (left.reshape(4, -1) <= self.target).all(axis=0)
 
 

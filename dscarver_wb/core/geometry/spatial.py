@@ -1,5 +1,6 @@
 """Spatial queries against a triangle mesh: rays in Embree (embreex), nearest points and inside
-tests in libigl's AABB tree and fast winding numbers. Built once per mesh, asked many times."""
+tests in libigl's AABB tree and fast winding numbers, or by crossings counted along rays in
+Embree for inside tests asked again and again. Built once per mesh, asked many times."""
 
 from __future__ import annotations
 
@@ -67,6 +68,35 @@ class RayScene:
             face[part] = np.asarray(hit["primID"])
             distance[part] = np.where(face[part] != -1, np.asarray(hit["tfar"], dtype=np.float64), np.inf)
         return distance, face
+
+    def inside(self, points: np.ndarray, crossings: int = 256) -> np.ndarray:
+        """Whether each point lies inside the closed surface, by the parity of the surface's
+        crossings along a ray: in three fixed directions (none along an axis, where a CAD part's
+        edges lie), each crossing counted by starting again just past it; inside where two of
+        the three are odd (a ray through an edge may count it twice or not at all). The winding
+        number (NearestPoints.inside) answers the same, but libigl builds its tree again on every
+        call: a second per call at 1.8M faces."""
+        points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        votes = np.zeros(len(points), dtype=np.int64)
+        if not len(points):
+            return votes.astype(bool)
+        step = 2e-6 * float(np.linalg.norm(np.ptp(self.mesh.vertices, axis=0)))   # some float32 ulps
+        for direction in PARITY_DIRECTIONS:
+            origins, odd, alive = points.copy(), np.zeros(len(points), dtype=bool), np.arange(len(points))
+            for _ in range(crossings):
+                distance, face = self.first_hits(origins[alive], np.broadcast_to(direction, (len(alive), 3)))
+                crossed = face != -1
+                alive, distance = alive[crossed], distance[crossed]
+                if not len(alive):
+                    break
+                odd[alive] ^= True
+                origins[alive] += (distance + step)[:, None] * direction
+            votes += odd
+        return votes >= 2
+
+
+PARITY_DIRECTIONS = np.array([[0.5773, 0.6124, 0.5402], [-0.7071, 0.1736, 0.6853], [0.2588, -0.8829, 0.3919]])
+PARITY_DIRECTIONS /= np.linalg.norm(PARITY_DIRECTIONS, axis=1, keepdims=True)
 
 
 class NearestPoints:
