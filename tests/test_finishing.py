@@ -283,6 +283,33 @@ def test_a_patch_larger_than_memory_allows_is_finished_in_pieces_whose_seams_hol
     assert simulated(surface, result).stats()["within_1.1_target"] >= 0.95
 
 
+@pytest.mark.parametrize("seam", [4, 5])
+def test_pieces_whose_ends_meet_over_a_bend_are_joined_on_the_surface_without_cutting(seam):
+    # Two seams of the 300 mm bunny's largest patch (finished in 4 pieces), the part within
+    # 10 mm of them: the moves from a piece's last location onto the first of a chord a spacing
+    # further dipped 2.1 and 2.3 um into the part over the facets' bend, so both were retracted
+    # (3 runs). Joined through the runs' own end contacts, the ball stays out of the part.
+    from types import SimpleNamespace
+    from pathlib import Path
+    from dscarver_wb.core.finish.joining import LINK_REACH, SPLICE_RISE, surface_links
+    from dscarver_wb.core.geometry.mesh import TriMesh
+    from dscarver_wb.core.geometry.spatial import RayScene
+
+    data = np.load(Path(__file__).parent / "data" / "link-dip-300mm-bunny.npz")
+    part = TriMesh(data[f"V{seam}"], data[f"F{seam}"], "bunny at 300 mm, near a seam")
+    end, start, end_centre, start_centre = data[f"ends{seam}"]
+    ending = SimpleNamespace(contacts=end[None], locations=SimpleNamespace(centres=end_centre[None]), axis=data["axis"])
+    starting = SimpleNamespace(contacts=start[None], locations=SimpleNamespace(centres=start_centre[None]),
+                               axis=data["axis"])
+    near = NearestPoints(part)
+    link = surface_links([ending, starting], near, RayScene(part), BALL, LINK_REACH * BALL.diameter,
+                         SPLICE_RISE * R, 0.1)[0]
+    assert link is not None
+    centres = np.vstack([end_centre, link.centres, start_centre])
+    _, _, samples = scallop.segment_samples(centres[:-1], centres[1:], 0.005)
+    assert R - near.nearest(samples)[0].min() < 2e-3      # no deeper than the runs' own moves
+
+
 def test_the_flat_field_is_the_distance_to_the_boundary_everywhere():
     # The passes deep inside a patch are as far apart as those near its rim: the field keeps
     # growing at the flat rate right to the middle of a 30 mm disc.

@@ -187,19 +187,34 @@ def surface_links(paths: list, near: NearestPoints, scene: RayScene, cutter: Cut
     the chord between them pulled onto the part, its cutter locations checked like the runs'
     (against the whole part, shank and holder freed, all links in one call, each its own run).
     A link is refused where the ball would have to rise more than `rise` above the surface (over
-    a ridge a retraction is better) or meet a face turned from the axis."""
+    a ridge a retraction is better) or meet a face turned from the axis. One refused only for the
+    straight moves onto or off it (a chord's first point is a spacing from the run's end, and
+    where the ball rolls over a convex bend the move between them dips a few um into the part)
+    is tried again with the runs' own end contacts as its ends, so that the rounds of the
+    cutter-location stage check those moves too."""
     joins = [None] * max(0, len(paths) - 1)
+    candidates = [n for n in range(len(joins))
+                  if 0 < float(np.linalg.norm(paths[n + 1].contacts[0] - paths[n].contacts[-1])) <= reach]
+    dipping = _links(paths, candidates, near, scene, cutter, rise, spacing, False, joins)
+    _links(paths, dipping, near, scene, cutter, rise, spacing, True, joins)
+    return joins
+
+
+def _links(paths: list, candidates: list, near: NearestPoints, scene: RayScene, cutter: Cutter, rise: float,
+           spacing: float, with_ends: bool, joins: list) -> list:
+    """surface_links' links between paths n and n + 1 for n in `candidates`, put in `joins`; the
+    chords hold their end contacts when `with_ends`. Returns the candidates refused only because
+    a move onto or off the link dips into the part."""
     chords, owner = [], []
-    for n in range(len(joins)):
+    for n in candidates:
         start, end = paths[n].contacts[-1], paths[n + 1].contacts[0]
         length = float(np.linalg.norm(end - start))
-        if 0 < length <= reach:
-            # At least the midpoint: ends closer than `spacing` are joined too.
-            chord = start + np.linspace(0.0, 1.0, max(3, int(np.ceil(length / spacing)) + 1))[1:-1, None] * (end - start)
-            chords.append(chord)
-            owner.append(np.full(len(chord), n))
+        # At least the midpoint: ends closer than `spacing` are joined too.
+        steps = np.linspace(0.0, 1.0, max(3, int(np.ceil(length / spacing)) + 1))
+        chords.append(start + (steps if with_ends else steps[1:-1])[:, None] * (end - start))
+        owner.append(np.full(len(chords[-1]), n))
     if not chords:
-        return joins
+        return []
     axis = paths[0].axis
     owner = np.concatenate(owner)
     _, closest, face = near.nearest(np.vstack(chords))
@@ -207,7 +222,7 @@ def surface_links(paths: list, near: NearestPoints, scene: RayScene, cutter: Cut
     turned = np.unique(owner[~(normals @ axis > FACING)])
     keep = ~np.isin(owner, turned)
     if not keep.any():
-        return joins
+        return []
     located = locate(closest[keep], normals[keep], axis, cutter, near, scene, runs=owner[keep], split=False)
     # Each link is one run of `located`; it stays where the ball need not rise more than `rise`
     # and no move of it cuts.
@@ -215,14 +230,14 @@ def surface_links(paths: list, near: NearestPoints, scene: RayScene, cutter: Cut
     slices = [r for r in located.run_slices()
               if not (located.lift[r] > rise).any() and int(located.runs[r.start]) not in cutting]
     if not slices:
-        return joins
+        return []
     # The moves onto each link and off it, from and to the runs' own locations.
     links = [int(located.runs[r.start]) for r in slices]
     starts = np.vstack([[paths[n].locations.centres[-1], located.centres[r.stop - 1]] for n, r in zip(links, slices)])
     ends = np.vstack([[located.centres[r.start], paths[n + 1].locations.centres[0]] for n, r in zip(links, slices)])
     move, _, samples = segment_samples(starts, ends, 0.02)
     gouging = set((move[near.nearest(samples)[0] < cutter.ball_radius - 2e-3] // 2).tolist())
-    for k, (n, r) in enumerate(zip(links, slices)):
+    for k, n in enumerate(links):
         if k not in gouging:
             joins[n] = located.subset(located.runs == n)
-    return joins
+    return [n for k, n in enumerate(links) if k in gouging]
