@@ -63,8 +63,10 @@ class RestSettings:
     """How the left surface is found and grown."""
     sample_spacing: float = 0.1     # mm between residual samples on the surface
     blend: float = 1.0              # grow each patch by this many flat gaps of its ball
-    bridge: float = 1.0             # join left spots less than this many ball diameters apart:
+    bridge: float = 2.0             # join left spots less than this many ball diameters apart:
                                     # one pass over the gap costs less than a retraction and entry
+                                    # (2 against 1: 2-11% less rest machining on 4 of the 7 shared
+                                    # meshes, +1-4% on 2; none at all: the bunny's 2 mm rest 53 -> 78 min)
     refine_iterations: int = 5      # path refinement of the rest pieces, at most (small pieces:
                                     # 5 rounds leave the bunny's 2 mm rest as 20 do, in 2/3 the time)
     seed: int = 0
