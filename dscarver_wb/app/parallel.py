@@ -83,30 +83,24 @@ def workers(count: int = DEFAULT_WORKERS):
         for future in pending.values():
             future.cancel()
         processes = list(getattr(pool, "_processes", {}).values())
-        pipe_ends = _parent_pipe_ends(pool)
+        call_queue, result_queue = getattr(pool, "_call_queue", None), getattr(pool, "_result_queue", None)
+        # Before the workers die: a call still being fed to a killed worker leaves the call
+        # queue's feeder blocked in write() for good (this process holds the pipe's other end),
+        # and the pool's manager must not join it (the interpreter's exit joins the manager).
+        if call_queue is not None and hasattr(call_queue, "cancel_join_thread"):
+            call_queue.cancel_join_thread()
         pool.shutdown(wait=False, cancel_futures=True)
         for process in processes:       # a stopped run does not wait for a call in flight
             if process.is_alive():
                 process.terminate()
         for process in processes:
             process.join(5)
-        for end in pipe_ends:
-            end.close()
-
-
-def _parent_pipe_ends(pool) -> list:
-    """The pool's pipe ends this process holds only because it made the pipes: the call queue's
-    reading end and the result queue's writing end. Once the workers are gone, closing them lets
-    the pool's threads end: a call being fed to a killed worker then breaks its pipe (a feeder
-    blocked in write, joined at exit, would hang the process for ever) and a result a killed
-    worker sent half of reads as the end of the pipe (not a recv() waiting for the rest)."""
-    ends = []
-    for queue, name in ((getattr(pool, "_call_queue", None), "_reader"),
-                        (getattr(pool, "_result_queue", None), "_writer")):
-        end = getattr(queue, name, None)
-        if end is not None and hasattr(end, "close"):
-            ends.append(end)
-    return ends
+        # A result a killed worker sent half of leaves the manager in recv(), waiting for the
+        # rest: closing this process's copy of the pipe's writing end (nothing else here closes
+        # it: shutdown(wait=False) leaves it) makes it read the end of the pipe instead.
+        writer = getattr(result_queue, "_writer", None)
+        if writer is not None and hasattr(writer, "close"):
+            writer.close()
 
 
 def count() -> int:
