@@ -31,6 +31,8 @@ class RayScene:
         self._triangles = np.ascontiguousarray(mesh.vertices[mesh.faces], dtype=np.float32)
         TriangleMesh(self._scene, self._triangles)
         self.rays_cast = 0
+        # inside()'s step past a crossing: some float32 ulps of the part's size.
+        self._crossing_step = 2e-6 * float(np.linalg.norm(np.ptp(mesh.vertices, axis=0))) if len(mesh.vertices) else 0.0
 
     def occluded(self, origins: np.ndarray, directions: np.ndarray, lengths) -> np.ndarray:
         """Boolean per ray. `lengths` is a scalar or one per ray; np.inf for unbounded rays."""
@@ -80,7 +82,7 @@ class RayScene:
         votes = np.zeros(len(points), dtype=np.int64)
         if not len(points):
             return votes.astype(bool)
-        step = 2e-6 * float(np.linalg.norm(np.ptp(self.mesh.vertices, axis=0)))   # some float32 ulps
+        step = self._crossing_step
         for direction in PARITY_DIRECTIONS:
             origins, odd, alive = points.copy(), np.zeros(len(points), dtype=bool), np.arange(len(points))
             for _ in range(crossings):
